@@ -1,0 +1,45 @@
+#include "analysis/run_summary.hpp"
+
+#include <cmath>
+
+#include "analysis/norms.hpp"
+
+namespace odestudy {
+
+RunSummary run_with_summary(const Problem& p, Integrator& integrator, const RunSpec& spec,
+                            const Observer& extra) {
+  RunSummary s;
+  s.initial_state = p.initial_state();
+  const bool has_exact = p.exact(spec.t0).has_value();
+  const auto e0 = p.energy(s.initial_state);
+  const auto p0 = p.momentum(s.initial_state);
+  if (e0) {
+    s.energy_initial = e0;
+    s.energy_final = e0;
+    s.energy_max_error = 0.0;
+    s.energy_relative = *e0 != 0.0;
+  }
+  if (p0) s.momentum_max_drift = 0.0;
+  if (has_exact) s.error_max = 0.0;
+  const double scale = e0 && *e0 != 0.0 ? std::abs(*e0) : 1.0;
+  s.result = integrate(p, integrator, spec, [&](long k, double t, const Vec& y) {
+    if (has_exact) {
+      const double e = mixed_error(y, *p.exact(t));
+      s.error_max = std::max(*s.error_max, e);
+      s.error_final = e;
+    }
+    if (e0) {
+      const double e = *p.energy(y);
+      s.energy_final = e;
+      s.energy_max_error = std::max(*s.energy_max_error, std::abs(e - *e0) / scale);
+    }
+    if (p0) {
+      s.momentum_max_drift =
+          std::max(*s.momentum_max_drift, (*p.momentum(y) - *p0).lpNorm<Eigen::Infinity>());
+    }
+    if (extra) extra(k, t, y);
+  });
+  return s;
+}
+
+}  // namespace odestudy

@@ -1,0 +1,181 @@
+// odestudy convergence: the convergence-order audit of every (problem, integrator) pair.
+#include <fmt/format.h>
+
+#include <iostream>
+
+#include "analysis/convergence.hpp"
+#include "analysis/norms.hpp"
+#include "app/common.hpp"
+
+namespace odestudy::app {
+
+namespace {
+
+struct ConvergenceFlags {
+  std::vector<std::string> problems, integrators, sets;
+  std::string csv, t_end;
+  bool json = false, quick = false;
+};
+
+nlohmann::json row_json(const ConvergenceRow& r) {
+  auto opt = [](const auto& v) { return v ? nlohmann::json(*v) : nlohmann::json(); };
+  nlohmann::json points = nlohmann::json::array();
+  for (const auto& p : r.points) {
+    nlohmann::json pt = {
+        {"error", std::isfinite(p.error_final) ? nlohmann::json(p.error_final) : nlohmann::json()},
+        {"error_max", std::isfinite(p.error_max) ? nlohmann::json(p.error_max) : nlohmann::json()},
+        {"rhs_evals", p.rhs_evals},
+        {"status", run_status_name(p.status)},
+        {"used", p.used},
+        {"used_final", p.used_final},
+        {"note", p.note}};
+    if (r.axis == "rtol") {
+      pt["rtol"] = p.rtol;
+    } else {
+      pt["dt"] = p.dt;
+      pt["steps"] = p.steps;
+    }
+    points.push_back(pt);
+  }
+  return {{"problem", r.problem},
+          {"integrator", r.integrator},
+          {"status", r.status},
+          {"reason", r.reason},
+          {"axis", r.axis},
+          {"expected_order", opt(r.expected_order)},
+          {"observed_order", opt(r.observed_order)},
+          {"observed_order_max", opt(r.observed_order_max)},
+          {"verdict", r.verdict},
+          {"reference", r.reference},
+          {"reference_floor", r.reference_floor},
+          {"points", points}};
+}
+
+std::string order_text(const std::optional<double>& v) {
+  return v ? fmt::format("{:.3f}", *v) : std::string("-");
+}
+
+int convergence(const ConvergenceFlags& f) {
+  std::vector<std::string> problems = f.problems.empty() ? problem_names() : f.problems;
+  std::vector<const IntegratorEntry*> methods;
+  if (f.integrators.empty()) {
+    for (const auto& e : integrator_registry()) methods.push_back(&e);
+  } else {
+    for (const auto& name : f.integrators) methods.push_back(&integrator_from_flag(name));
+  }
+  // --set applies to each selected problem that has the parameter; one no problem has is an error.
+  std::vector<std::unique_ptr<Problem>> instances;
+  for (const auto& name : problems) {
+    if (find_problem(name) == nullptr) problem_from_flags(name, {});  // throws the message
+    // The entry's audit defaults (a small cloth) first, so that the user's --set wins.
+    std::vector<std::string> mine = find_problem(name)->audit_parameters;
+    for (const auto& s : f.sets) {
+      std::pair<std::string, std::string> kv;
+      try {
+        kv = split_assignment(s);
+      } catch (const InvalidParameter& e) {
+        throw UsageError(fmt::format("--set: {}", e.what()));
+      }
+      if (Parameters(find_problem(name)->parameters).has(kv.first)) mine.push_back(s);
+    }
+    instances.push_back(problem_from_flags(name, mine));
+  }
+  for (const auto& s : f.sets) {
+    const std::string key = split_assignment(s).first;
+    bool used = false;
+    for (const auto& p : instances) used = used || p->parameters().has(key);
+    if (!used)
+      throw UsageError(fmt::format("--set: no selected problem has a parameter '{}'", key));
+  }
+  std::unique_ptr<AtomicFile> csv;
+  if (!f.csv.empty()) csv = std::make_unique<AtomicFile>("--csv", f.csv);
+
+  ConvergenceOptions o;
+  if (f.quick) o.refinements = 8;
+  const double t_end =
+      f.t_end.empty() ? 0.0
+                      : parse_flag("--t-end", f.t_end, ParameterSpec::positive("t-end", 1, ""));
+  std::vector<ConvergenceRow> rows;
+  nlohmann::json references = nlohmann::json::array();
+  for (const auto& p : instances) {
+    o.t_end = t_end > 0.0 ? t_end : find_problem(p->name())->audit_t_end;
+    const AuditReference ref = audit_reference(*p, o);
+    references.push_back({{"problem", p->name()},
+                          {"source", ref.ref.source},
+                          {"rtol", ref.ref.rtol},
+                          {"floor", ref.ref.floor},
+                          {"floor_method", ref.ref.floor_method},
+                          {"t_end", ref.t_end},
+                          {"parameters", parameters_json(p->parameters())}});
+    for (const auto* m : methods) rows.push_back(audit_convergence(*p, *m, ref, o));
+  }
+
+  if (csv) {
+    auto& out = csv->stream();
+    out << "problem,integrator,status,axis,step_or_rtol,steps,error,error_max,rhs_evals,used,"
+           "expected_order,observed_order\n";
+    for (const auto& r : rows)
+      for (const auto& pt : r.points)
+        out << r.problem << ',' << r.integrator << ',' << run_status_name(pt.status) << ','
+            << r.axis << ',' << (r.axis == "rtol" ? pt.rtol : pt.dt) << ',' << pt.steps << ','
+            << pt.error_final << ',' << pt.error_max << ',' << pt.rhs_evals << ','
+            << (pt.used ? 1 : 0) << ','
+            << (r.expected_order ? std::to_string(*r.expected_order) : "") << ','
+            << order_text(r.observed_order) << '\n';
+    csv->commit();
+  }
+  if (f.json) {
+    nlohmann::json out = {
+        {"norm", kErrorNormName},
+        {"asymptotic_range", fmt::format("error <= {:g} and error >= {:g} x max(reference floor, "
+                                         "N eps); the verdict uses observed_order_max",
+                                         o.max_error, o.floor_factor)},
+        {"tolerance", o.tolerance},
+        {"references", references},
+        {"rows", nlohmann::json::array()}};
+    for (const auto& r : rows) out["rows"].push_back(row_json(r));
+    std::cout << out.dump(2) << "\n";
+    return 0;
+  }
+  fmt::print("Convergence-order audit. Error norm: {}.\n", kErrorNormName);
+  fmt::print(
+      "Order = least-squares slope of log(error) vs log(h) over points with error "
+      "<= {:g} and >= {:g} x floor; 'observed' uses the error at T, 'obs(max)' the max "
+      "over samples, which decides the verdict: |obs(max) - expected| <= {:g}.\n",
+      o.max_error, o.floor_factor, o.tolerance);
+  for (const auto& r : references)
+    fmt::print("Reference for {}: {} (floor {:.1e}, {})\n", r["problem"].get<std::string>(),
+               r["source"].get<std::string>(), r["floor"].get<double>(),
+               r["floor_method"].get<std::string>());
+  fmt::print("\n{:<18} {:<18} {:>8} {:>9} {:>9}  {:<12} {}\n", "problem", "integrator", "expected",
+             "observed", "obs(max)", "verdict", "note");
+  int disagreements = 0;
+  for (const auto& r : rows) {
+    if (r.verdict == "disagrees") ++disagreements;
+    const std::string expected = r.axis == "rtol"   ? "(rtol)"
+                                 : r.expected_order ? std::to_string(*r.expected_order)
+                                                    : "-";
+    const std::string verdict = r.status == "n/a" ? "n/a" : r.verdict;
+    fmt::print("{:<18} {:<18} {:>8} {:>9} {:>9}  {:<12} {}\n", r.problem, r.integrator, expected,
+               order_text(r.observed_order), order_text(r.observed_order_max), verdict, r.reason);
+  }
+  fmt::print("\n{} rows, {} disagree with theory.\n", rows.size(), disagreements);
+  return 0;
+}
+
+}  // namespace
+
+Action add_convergence(CLI::App& app) {
+  auto* cmd = app.add_subcommand("convergence", "Audit the observed convergence orders");
+  auto f = std::make_shared<ConvergenceFlags>();
+  cmd->add_option("--problem", f->problems, "Problem (repeatable; default: all)");
+  cmd->add_option("--integrator", f->integrators, "Integrator (repeatable; default: all)");
+  cmd->add_option("--set", f->sets, "Problem parameter name=value for the problems that have it");
+  cmd->add_option("--t-end", f->t_end, "End time of every run (default: per problem)");
+  cmd->add_option("--csv", f->csv, "Also write every point as CSV to this file");
+  cmd->add_flag("--quick", f->quick, "Fewer refinements (8 instead of 11)");
+  cmd->add_flag("--json", f->json, "Machine-readable output on stdout");
+  return [f]() { return convergence(*f); };
+}
+
+}  // namespace odestudy::app

@@ -1,0 +1,185 @@
+// odestudy run: one problem, one integrator, fixed steps; prints the result (--json: as
+// JSON) and optionally writes the trajectory as CSV.
+#include <fmt/format.h>
+#include <fmt/ostream.h>
+
+#include <iostream>
+
+#include "analysis/norms.hpp"
+#include "analysis/run_summary.hpp"
+#include "app/common.hpp"
+
+namespace odestudy::app {
+
+namespace {
+
+constexpr long kMaxSteps = 1'000'000'000;
+
+struct RunFlags {
+  std::string problem, integrator, dt, steps, t_end, rtol, atol, trajectory, every = "1";
+  std::vector<std::string> sets, opts;
+  bool json = false;
+};
+
+nlohmann::json vec_json(const Vec& v) {
+  nlohmann::json a = nlohmann::json::array();
+  for (double x : v) a.push_back(std::isfinite(x) ? nlohmann::json(x) : nlohmann::json());
+  return a;
+}
+
+nlohmann::json optional_json(const std::optional<double>& v) {
+  return v && std::isfinite(*v) ? nlohmann::json(*v) : nlohmann::json();
+}
+
+// Column names of the state: positions particle-major first, then velocities.
+std::vector<std::string> state_columns(const Problem& p, Eigen::Index size) {
+  std::vector<std::string> names;
+  const MechanicalSystem* m = p.mechanical();
+  if (m != nullptr && m->dofs() % 3 == 0 && 2 * m->dofs() == size) {
+    const char* axes[] = {"x", "y", "z"};
+    for (const char* kind : {"", "v"})
+      for (Eigen::Index i = 0; i < m->dofs(); ++i)
+        names.push_back(fmt::format("{}{}{}", kind, axes[i % 3], i / 3));
+  } else {
+    for (Eigen::Index i = 0; i < size; ++i) names.push_back(fmt::format("y{}", i));
+  }
+  return names;
+}
+
+int run(const RunFlags& f) {
+  auto problem = problem_from_flags(f.problem, f.sets);
+  const IntegratorEntry& entry = integrator_from_flag(f.integrator);
+  const Parameters options = integrator_options(entry, f.opts, f.rtol, f.atol);
+  auto integrator = entry.make(options);
+  if (auto why = integrator->not_applicable(*problem)) {
+    throw UsageError(fmt::format("--integrator: {} does not apply to {}: {}", entry.info.name,
+                                 problem->name(), *why));
+  }
+
+  RunSpec spec;
+  spec.t_end = f.t_end.empty()
+                   ? problem->default_t_end()
+                   : parse_flag("--t-end", f.t_end, ParameterSpec::positive("t-end", 1, ""));
+  if (f.dt.empty() == f.steps.empty()) throw UsageError("give exactly one of --dt and --steps");
+  if (!f.steps.empty()) {
+    spec.steps = static_cast<long>(
+        parse_flag("--steps", f.steps, ParameterSpec::integer("steps", 1, 1, kMaxSteps, "")));
+  } else {
+    const double h = parse_flag("--dt", f.dt, ParameterSpec::positive("dt", 1, ""));
+    StepCount n = steps_for(spec.t0, spec.t_end, h, kMaxSteps);
+    if (!n.error.empty())
+      throw UsageError(fmt::format("--dt: invalid value '{}': {}", f.dt, n.error));
+    spec.steps = n.steps;
+  }
+  const long every = static_cast<long>(
+      parse_flag("--every", f.every, ParameterSpec::integer("every", 1, 1, kMaxSteps, "")));
+
+  std::unique_ptr<AtomicFile> csv;
+  if (!f.trajectory.empty()) {
+    csv = std::make_unique<AtomicFile>("--trajectory", f.trajectory);
+    csv->stream() << "t,"
+                  << fmt::format(
+                         "{}",
+                         fmt::join(state_columns(*problem, problem->initial_state().size()), ","))
+                  << "\n";
+  }
+  Observer write_row;
+  if (csv) {
+    write_row = [&](long k, double t, const Vec& y) {
+      if (k % every != 0 && k != spec.steps) return;
+      auto& out = csv->stream();
+      out << t;
+      for (double v : y) out << ',' << v;
+      out << '\n';
+    };
+  }
+  RunSummary s = run_with_summary(*problem, *integrator, spec, write_row);
+  if (csv) csv->commit();
+
+  const RunResult& r = s.result;
+  nlohmann::json j = {
+      {"problem", problem->name()},
+      {"integrator", entry.info.name},
+      {"parameters", parameters_json(problem->parameters())},
+      {"options", parameters_json(options)},
+      {"dt", spec.h()},
+      {"t_end", spec.t_end},
+      {"steps", spec.steps},
+      {"steps_done", r.steps_done},
+      {"rhs_evals", r.evals.rhs},
+      {"jacobian_evals", r.evals.jacobian},
+      {"newton_iterations", r.totals.newton_iterations},
+      {"linear_solves", r.totals.linear_solves},
+      {"linear_iterations", r.totals.linear_iterations},
+      {"constraint_iterations", r.totals.constraint_iterations},
+      {"status", run_status_name(r.status)},
+      {"message", r.message},
+      {"diverged_at", r.diverged_step
+                          ? nlohmann::json{{"step", *r.diverged_step}, {"t", r.diverged_t}}
+                          : nlohmann::json()},
+      {"initial_state", vec_json(s.initial_state)},
+      {"final_state", vec_json(r.y_final)},
+      {"error", s.error_max ? nlohmann::json{{"final", optional_json(s.error_final)},
+                                             {"max", optional_json(s.error_max)},
+                                             {"norm", kErrorNormName},
+                                             {"against", "exact"}}
+                            : nlohmann::json()},
+      {"energy", s.energy_initial
+                     ? nlohmann::json{{"initial", optional_json(s.energy_initial)},
+                                      {"final", optional_json(s.energy_final)},
+                                      {"max_relative_error", optional_json(s.energy_max_error)},
+                                      {"normalization", s.energy_relative ? "relative to |E0|"
+                                                                          : "absolute (E0 = 0)"}}
+                     : nlohmann::json()},
+      {"momentum_max_drift", optional_json(s.momentum_max_drift)},
+      {"wall_seconds", r.wall_seconds},
+  };
+  if (f.json) {
+    std::cout << j.dump(2) << "\n";
+    return 0;
+  }
+  fmt::print("{} on {}: {} steps of h = {:g} to t = {:g}\n", entry.info.name, problem->name(),
+             spec.steps, spec.h(), spec.t_end);
+  fmt::print("  status            {}{}\n", run_status_name(r.status),
+             r.message.empty() ? "" : " (" + r.message + ")");
+  fmt::print("  rhs evaluations   {} ({:.3g} a step)\n", r.evals.rhs,
+             static_cast<double>(r.evals.rhs) / static_cast<double>(std::max(1L, r.steps_done)));
+  if (r.evals.jacobian) fmt::print("  jacobians         {}\n", r.evals.jacobian);
+  if (r.totals.newton_iterations)
+    fmt::print("  newton iterations {}\n", r.totals.newton_iterations);
+  if (r.totals.linear_iterations)
+    fmt::print("  linear iterations {}\n", r.totals.linear_iterations);
+  if (s.error_max)
+    fmt::print("  error vs exact    final {:.3e}, max {:.3e} ({})\n", s.error_final.value_or(NAN),
+               *s.error_max, kErrorNormName);
+  if (s.energy_initial)
+    fmt::print("  energy            {:.10g} -> {:.10g}, max {} error {:.3e}\n", *s.energy_initial,
+               s.energy_final.value_or(NAN), s.energy_relative ? "relative" : "absolute",
+               s.energy_max_error.value_or(NAN));
+  if (s.momentum_max_drift) fmt::print("  momentum drift    {:.3e}\n", *s.momentum_max_drift);
+  fmt::print("  wall time         {:.3g} s\n", r.wall_seconds);
+  return 0;
+}
+
+}  // namespace
+
+Action add_run(CLI::App& app) {
+  auto* cmd = app.add_subcommand("run", "Integrate one problem with one integrator");
+  auto f = std::make_shared<RunFlags>();
+  cmd->add_option("--problem", f->problem, "Problem name (see `odestudy list`)")->required();
+  cmd->add_option("--integrator", f->integrator, "Integrator name")->required();
+  cmd->add_option("--dt", f->dt, "Step size h; (t_end - t0)/h must be an integer");
+  cmd->add_option("--steps", f->steps, "Number of steps (instead of --dt)");
+  cmd->add_option("--t-end", f->t_end, "End time (default: the problem's)");
+  cmd->add_option("--set", f->sets, "Problem parameter name=value (repeatable)");
+  cmd->add_option("--opt", f->opts, "Integrator option name=value (repeatable)");
+  cmd->add_option("--rtol", f->rtol, "Relative tolerance (adaptive integrators)");
+  cmd->add_option("--atol", f->atol, "Absolute tolerance (adaptive integrators)");
+  cmd->add_option("--trajectory", f->trajectory,
+                  "Write t and the state (positions particle-major, then velocities) as CSV");
+  cmd->add_option("--every", f->every, "With --trajectory: write every K-th step (and the last)");
+  cmd->add_flag("--json", f->json, "Machine-readable output on stdout");
+  return [f]() { return run(*f); };
+}
+
+}  // namespace odestudy::app

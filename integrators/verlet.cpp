@@ -1,0 +1,58 @@
+// Position (Störmer-)Verlet, as derived in the notes from the Taylor series in both time
+// directions:
+//
+//   x_{k+1} = 2 x_k - x_{k-1} + h^2 a_k,       a_k = M^{-1} f(t_k, x_k, v_k)
+//
+// started as the notes say: x_1 = x_0 + h v_0 + h^2/2 a_0. The velocity does not appear in
+// the recurrence; the state reports
+//
+//   v_{k+1} = (x_{k+1} - x_k) / h + h/2 a_k
+//
+// which is O(h^2) accurate (the difference quotient is v at the half step; the correction
+// moves it to t_{k+1}) and costs no extra evaluation. Velocity-dependent forces use this v_k,
+// so damping keeps the method second order (its O(h^2) error perturbs a_k by O(h^2)).
+// Order 2, one force evaluation a step; symplectic in (x_k, x_{k-1}) for conservative forces,
+// stable on x'' = -omega^2 x for omega h <= 2. Not self-starting: a step that does not continue
+// the previous one (different y or h) restarts with the Taylor start.
+#include "integrators/mechanical_method.hpp"
+#include "integrators/registry.hpp"
+
+namespace odestudy {
+
+namespace {
+
+class Verlet final : public MechanicalMethod {
+ public:
+  static const MethodInfo& method() {
+    static const MethodInfo info{"verlet", 2, Family::symplectic, false,
+                                 "x+ = 2x - x- + h^2 a (Stoermer); Taylor start"};
+    return info;
+  }
+  const MethodInfo& info() const override { return method(); }
+  StepStatus step(const Problem& p, double t, double h, Vec& y, StepStats& /*stats*/) override {
+    const MechanicalSystem& m = system(p);
+    const bool restart = !continues(y, h);
+    m.split(y, x_, v_);
+    m.acceleration(t, x_, v_, a_);  // a_k
+    Vec& x_next = w1_;
+    Vec& x_prev = w2_;
+    if (restart) {
+      x_next = x_ + h * v_ + (0.5 * h * h) * a_;  // x_1 = x_0 + h v_0 + h^2/2 a_0
+    } else {
+      x_next = 2.0 * x_ - x_prev + (h * h) * a_;  // x_{k+1} = 2 x_k - x_{k-1} + h^2 a_k
+    }
+    v_ = (x_next - x_) / h + (0.5 * h) * a_;  // v_{k+1}
+    x_prev = x_;
+    m.join(x_next, v_, y);
+    remember(y, h);
+    return StepStatus::ok;
+  }
+};
+
+}  // namespace
+
+const IntegratorEntry& verlet_entry() {
+  return entry_for<Verlet>();
+}
+
+}  // namespace odestudy

@@ -1,0 +1,8 @@
+#!/usr/bin/env bash
+# Installs what is missing, then configures and builds the release tree in build/.
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+"$root/scripts/setup-deps.sh"
+jobs="$(nproc 2>/dev/null || echo 2)"
+cmake --preset release -S "$root" >/dev/null
+cmake --build "$root/build/release" -j "$jobs"
