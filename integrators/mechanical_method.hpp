@@ -31,6 +31,31 @@ class MechanicalMethod : public Integrator {
     continuing_ = true;
   }
 
+  // Position Verlet, shared by `verlet` and `verlet-constrained`. First the positions:
+  //   a_k = M^{-1} f(t_k, x_k, v_k),  x_{k+1} = 2 x_k - x_{k-1} + h^2 a_k  into w1_,
+  // with the notes' Taylor start x_1 = x_0 + h v_0 + h^2/2 a_0 when the step does not continue
+  // the previous one (w2_ holds x_{k-1}).
+  void verlet_positions(const MechanicalSystem& m, double t, double h, const Vec& y) {
+    const bool restart = !continues(y, h);
+    m.split(y, x_, v_);
+    m.acceleration(t, x_, v_, a_);
+    Vec& x_next = w1_;
+    const Vec& x_prev = w2_;
+    if (restart) {
+      x_next = x_ + h * v_ + (0.5 * h * h) * a_;
+    } else {
+      x_next = 2.0 * x_ - x_prev + (h * h) * a_;
+    }
+  }
+  // Then the velocity readout v_{k+1} = (x_{k+1} - x_k)/h + h/2 a_k (O(h^2)) from the
+  // (possibly projected) x_{k+1} in w1_; writes y and shifts x_k into x_{k-1}.
+  void verlet_finish(const MechanicalSystem& m, double h, Vec& y) {
+    v_ = (w1_ - x_) / h + (0.5 * h) * a_;
+    w2_ = x_;
+    m.join(w1_, v_, y);
+    remember(y, h);
+  }
+
   Vec x_, v_, a_;  // position, velocity, acceleration
   Vec w1_, w2_;    // method-specific work vectors
 

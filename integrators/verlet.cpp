@@ -30,21 +30,8 @@ class Verlet final : public MechanicalMethod {
   }
   const MethodInfo& info() const override { return method(); }
   StepStatus step(const Problem& p, double t, double h, Vec& y, StepStats& /*stats*/) override {
-    const MechanicalSystem& m = system(p);
-    const bool restart = !continues(y, h);
-    m.split(y, x_, v_);
-    m.acceleration(t, x_, v_, a_);  // a_k
-    Vec& x_next = w1_;
-    Vec& x_prev = w2_;
-    if (restart) {
-      x_next = x_ + h * v_ + (0.5 * h * h) * a_;  // x_1 = x_0 + h v_0 + h^2/2 a_0
-    } else {
-      x_next = 2.0 * x_ - x_prev + (h * h) * a_;  // x_{k+1} = 2 x_k - x_{k-1} + h^2 a_k
-    }
-    v_ = (x_next - x_) / h + (0.5 * h) * a_;  // v_{k+1}
-    x_prev = x_;
-    m.join(x_next, v_, y);
-    remember(y, h);
+    verlet_positions(system(p), t, h, y);  // a_k, x_{k+1}
+    verlet_finish(system(p), h, y);        // v_{k+1}
     return StepStatus::ok;
   }
 };

@@ -66,26 +66,14 @@ class VerletConstrained final : public MechanicalMethod {
 
   StepStatus step(const Problem& p, double t, double h, Vec& y, StepStats& stats) override {
     const MechanicalSystem& m = system(p);
-    const bool restart = !continues(y, h);
-    m.split(y, x_, v_);
-    m.acceleration(t, x_, v_, a_);  // a_k
-    Vec& x_next = w1_;
-    Vec& x_prev = w2_;
-    if (restart) {
-      x_next = x_ + h * v_ + (0.5 * h * h) * a_;  // x_1 = x_0 + h v_0 + h^2/2 a_0
-    } else {
-      x_next = 2.0 * x_ - x_prev + (h * h) * a_;  // x_{k+1} = 2 x_k - x_{k-1} + h^2 a_k
-    }
-    stats.constraint_violation = m.constraints()->project(x_next, settings_);
+    verlet_positions(m, t, h, y);  // a_k, x_{k+1} in w1_ (integrators/mechanical_method.hpp)
+    stats.constraint_violation = m.constraints()->project(w1_, settings_);
     stats.constraint_iterations += settings_.iterations;
-    v_ = (x_next - x_) / h + (0.5 * h) * a_;  // v_{k+1}, from the projected position
-    if (!x_next.allFinite() || !v_.allFinite()) {
+    if (!w1_.allFinite()) {
       stats.message = fmt::format("{}: non-finite state at t = {:g}", info().name, t + h);
       return StepStatus::diverged;
     }
-    x_prev = x_;
-    m.join(x_next, v_, y);
-    remember(y, h);
+    verlet_finish(m, h, y);  // v_{k+1} from the projected position
     return StepStatus::ok;
   }
 

@@ -17,6 +17,7 @@ struct Case {
   std::string problem;
   std::vector<std::string> sets;
   std::string label;
+  double t_end = 0.0;  // 0: the problem's default
 };
 
 const std::vector<Case>& cases() {
@@ -26,6 +27,7 @@ const std::vector<Case>& cases() {
       {"damped-spring", {}, "spring"},                   // nonlinear, CVODE reference
       {"damped-spring", {"spin=0"}, "spring_1d_exact"},  // exact damped oscillator
       {"damped-spring", {"kd=0", "law=strain", "anchored=true"}, "spring_undamped"},
+      {"cloth", {"n=4"}, "cloth", 0.05},  // the audit's small cloth
   };
   return c;
 }
@@ -41,7 +43,8 @@ TEST_P(OrderAudit, ObservedOrderAgreesWithTheory) {
   const Case& c = cases()[std::get<0>(GetParam())];
   const IntegratorEntry& e = *find_integrator(std::get<1>(GetParam()));
   auto p = make_problem(c.problem, c.sets);
-  const ConvergenceOptions o;  // exactly what `odestudy convergence` runs
+  ConvergenceOptions o;  // exactly what `odestudy convergence` runs
+  o.t_end = c.t_end;
   const AuditReference ref = audit_reference(*p, o);
   const ConvergenceRow row = audit_convergence(*p, e, ref, o);
   if (row.status == "n/a") {
@@ -64,9 +67,17 @@ TEST_P(OrderAudit, ObservedOrderAgreesWithTheory) {
   }
   ASSERT_TRUE(row.observed_order_max.has_value()) << row.reason;
   ASSERT_TRUE(row.expected_order.has_value());
-  EXPECT_NEAR(*row.observed_order_max, *row.expected_order, o.tolerance)
-      << e.info.name << " on " << c.label << " (" << row.verdict << ")";
-  EXPECT_EQ(row.verdict, "agrees");
+  // The stiff cloth reaches the reference floor before RK4's asymptotic range: the audit may
+  // call that pre-asymptotic only for slopes above the order that fall toward it (a defect
+  // lowers the order instead).
+  if (row.verdict == "pre-asymptotic") {
+    EXPECT_EQ(c.problem, "cloth") << row.reason;
+    EXPECT_GT(*row.observed_order_max, *row.expected_order);
+  } else {
+    EXPECT_NEAR(*row.observed_order_max, *row.expected_order, o.tolerance)
+        << e.info.name << " on " << c.label << " (" << row.verdict << ")";
+    EXPECT_EQ(row.verdict, "agrees") << row.reason;
+  }
 }
 
 std::vector<std::tuple<std::size_t, std::string>> all_pairs() {
@@ -91,8 +102,9 @@ TEST(Applicability, MechanicalMethodsRefuseDecayWithAReason) {
   auto rotating = make_problem("rotating-field");
   for (const auto& e : integrator_registry()) {
     auto m = make_integrator(e.info.name);
-    if (e.info.name != "verlet-constrained")  // it needs constraints; the field has none
+    if (e.info.name != "verlet-constrained") {  // it needs constraints; the field has none
       EXPECT_FALSE(m->not_applicable(*rotating).has_value()) << e.info.name;
+    }
     auto why = m->not_applicable(*decay);
     if (e.info.family == Family::symplectic) {
       ASSERT_TRUE(why.has_value()) << e.info.name;
