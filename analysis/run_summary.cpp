@@ -20,6 +20,7 @@ RunSummary run_with_summary(const Problem& p, Integrator& integrator, const RunS
     s.energy_relative = *e0 != 0.0;
   }
   if (p0) s.momentum_max_drift = 0.0;
+  if (p.penetration(s.initial_state)) s.max_penetration = 0.0;
   if (has_exact) s.error_max = 0.0;
   const double scale = e0 && *e0 != 0.0 ? std::abs(*e0) : 1.0;
   s.result = integrate(p, integrator, spec, [&](long k, double t, const Vec& y) {
@@ -37,6 +38,7 @@ RunSummary run_with_summary(const Problem& p, Integrator& integrator, const RunS
       s.momentum_max_drift =
           std::max(*s.momentum_max_drift, (*p.momentum(y) - *p0).lpNorm<Eigen::Infinity>());
     }
+    if (s.max_penetration) s.max_penetration = std::max(*s.max_penetration, *p.penetration(y));
     if (extra) extra(k, t, y);
   });
   return s;

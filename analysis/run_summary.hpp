@@ -17,6 +17,7 @@ struct RunSummary {
   std::optional<double> energy_max_error;
   bool energy_relative = true;
   std::optional<double> momentum_max_drift;  // max_k |P_k - P_0|_inf
+  std::optional<double> max_penetration;     // deepest penetration into an obstacle
 };
 
 RunSummary run_with_summary(const Problem& p, Integrator& integrator, const RunSpec& spec,

@@ -132,6 +132,10 @@ int run(const RunFlags& f) {
                                                                           : "absolute (E0 = 0)"}}
                      : nlohmann::json()},
       {"momentum_max_drift", optional_json(s.momentum_max_drift)},
+      {"max_penetration", optional_json(s.max_penetration)},
+      {"constraint_violation_max", r.totals.constraint_iterations > 0
+                                       ? nlohmann::json(r.totals.constraint_violation)
+                                       : nlohmann::json()},
       {"wall_seconds", r.wall_seconds},
   };
   if (f.json) {
@@ -157,6 +161,11 @@ int run(const RunFlags& f) {
                s.energy_final.value_or(NAN), s.energy_relative ? "relative" : "absolute",
                s.energy_max_error.value_or(NAN));
   if (s.momentum_max_drift) fmt::print("  momentum drift    {:.3e}\n", *s.momentum_max_drift);
+  if (s.max_penetration)
+    fmt::print("  deepest penetration into the obstacle {:.3e} m\n", *s.max_penetration);
+  if (r.totals.constraint_iterations)
+    fmt::print("  constraint violation after projection, max {:.3e}\n",
+               r.totals.constraint_violation);
   fmt::print("  wall time         {:.3g} s\n", r.wall_seconds);
   return 0;
 }

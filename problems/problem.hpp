@@ -67,6 +67,9 @@ class Problem {
   virtual std::optional<Vec> exact(double /*t*/) const { return std::nullopt; }
   virtual std::optional<double> energy(CRef /*y*/) const { return std::nullopt; }
   virtual std::optional<Vec> momentum(CRef /*y*/) const { return std::nullopt; }
+  // The deepest penetration of any particle into an obstacle (0 when none is inside), for
+  // problems with obstacles.
+  virtual std::optional<double> penetration(CRef /*y*/) const { return std::nullopt; }
   // The x'' view, when the problem has one (nullptr otherwise).
   virtual const MechanicalSystem* mechanical() const { return nullptr; }
 

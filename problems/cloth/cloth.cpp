@@ -226,6 +226,15 @@ std::optional<Vec> Cloth::momentum(CRef y) const {
   return p;
 }
 
+std::optional<double> Cloth::penetration(CRef y) const {
+  if (!obstacle_.active()) return std::nullopt;
+  double deepest = 0.0;
+  Penetration pen;
+  for (Eigen::Index p = 0; p < n_ * n_; ++p)
+    if (obstacle_.penetrates(y.segment<3>(3 * p), pen)) deepest = std::max(deepest, pen.depth);
+  return deepest;
+}
+
 const ProblemEntry& cloth_entry() {
   static const ProblemEntry entry{
       "cloth",

@@ -67,6 +67,7 @@ class Cloth final : public MechanicalProblem {
   double default_t_end() const override { return 2.0; }
   std::optional<double> energy(CRef y) const override;
   std::optional<Vec> momentum(CRef y) const override;
+  std::optional<double> penetration(CRef y) const override;
 
   Eigen::Index dofs() const override { return rest_.size(); }
   const Vec& inverse_mass() const override { return inverse_mass_; }
