@@ -60,5 +60,7 @@ using Action = std::function<int()>;
 Action add_list(CLI::App& app);
 Action add_run(CLI::App& app);
 Action add_convergence(CLI::App& app);
+Action add_stability(CLI::App& app);
+Action add_energy(CLI::App& app);
 
 }  // namespace odestudy::app

@@ -19,6 +19,8 @@ int main(int argc, char** argv) {
   add(add_list);
   add(add_run);
   add(add_convergence);
+  add(add_stability);
+  add(add_energy);
   try {
     app.parse(argc, argv);
     for (auto& [sub, action] : commands)

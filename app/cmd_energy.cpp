@@ -1,0 +1,161 @@
+// odestudy energy: energy drift and numerical damping of every integrator on long runs of the
+// undamped problems, and the constraint relaxation of verlet-constrained on the cloth.
+#include <fmt/format.h>
+
+#include <cmath>
+#include <iostream>
+
+#include "analysis/energy.hpp"
+#include "app/sweep_support.hpp"
+
+namespace odestudy::app {
+
+namespace {
+
+constexpr long kMaxSteps = 1'000'000'000;
+
+struct EnergyFlags {
+  std::vector<std::string> problems, integrators;
+  std::string dt, t_end;
+  bool json = false, quick = false;
+};
+
+nlohmann::json number(const std::optional<double>& v) {
+  return v && std::isfinite(*v) ? nlohmann::json(*v) : nlohmann::json();
+}
+
+std::string text(const std::optional<double>& v, const char* format = "{:.3e}") {
+  return v ? fmt::format(fmt::runtime(format), *v) : std::string("-");
+}
+
+// The problems that have an energy (all of them when none is named).
+std::vector<std::string> energy_problems(const std::vector<std::string>& names) {
+  std::vector<std::string> with_energy;
+  for (const auto& e : problem_registry())
+    if (energy_case(e.name)) with_energy.push_back(e.name);
+  if (names.empty()) return with_energy;
+  for (const auto& name : names) {
+    if (find_problem(name) == nullptr || !energy_case(name))
+      throw UsageError(
+          fmt::format("--problem: {} '{}'; accepted: {}",
+                      find_problem(name) ? "no energy invariant in" : "unknown problem", name,
+                      fmt::join(with_energy, ", ")));
+  }
+  return names;
+}
+
+nlohmann::json row_json(const EnergyRow& r) {
+  return {
+      {"problem", r.problem},
+      {"integrator", r.integrator},
+      {"status", r.status},
+      {"reason", r.reason},
+      {"dt", r.dt},
+      {"t_end", r.t_end},
+      {"steps", r.steps},
+      {"omega_h", r.omega_h},
+      {"max_relative_error", number(r.max_relative_error)},
+      {"drift_rate", number(r.drift_rate)},
+      {"behaviour", r.behaviour ? nlohmann::json(behaviour_name(*r.behaviour)) : nlohmann::json()},
+      {"damping_ratio", number(r.damping_ratio)},
+      {"damping_ratio_theory", number(r.damping_ratio_theory)},
+      {"frequency_ratio", number(r.frequency_ratio)},
+      {"frequency_ratio_theory", number(r.frequency_ratio_theory)},
+      {"normalization", r.normalization},
+      {"series", r.series}};
+}
+
+int energy(const EnergyFlags& f) {
+  EnergyOptions options;
+  options.quick = f.quick;
+  if (!f.dt.empty()) options.dt = parse_flag("--dt", f.dt, ParameterSpec::positive("dt", 1, ""));
+  if (!f.t_end.empty())
+    options.t_end = parse_flag("--t-end", f.t_end, ParameterSpec::positive("t-end", 1, ""));
+  if (options.dt && options.t_end) {
+    const StepCount n = steps_for(0.0, *options.t_end, *options.dt, kMaxSteps);
+    if (!n.error.empty())
+      throw UsageError(
+          fmt::format("--dt: invalid value '{}' with --t-end {}: {}", f.dt, f.t_end, n.error));
+  }
+  const std::vector<std::string> problems = energy_problems(f.problems);
+  const std::vector<const IntegratorEntry*> methods = selected_integrators(f.integrators);
+  Progress progress;
+  options.progress = [&](const std::string& what) { progress.detail(what); };
+  progress.step(1, "energy");
+  const EnergyReport report = energy_report(problems, methods, !f.integrators.empty(), options);
+  progress.done();
+
+  if (f.json) {
+    nlohmann::json out = {
+        {"rows", nlohmann::json::array()},
+        {"orders", nlohmann::json::array()},
+        {"constraints", {{"note", report.constraints_note}, {"rows", nlohmann::json::array()}}},
+        {"criteria",
+         {{"relative_error", "(E - E0) / |E0|, or / peak kinetic energy when E0 = 0"},
+          {"drift_rate", "least-squares slope of the relative error against t [1/s]"},
+          {"behaviour",
+           "growing/decaying when the mean error of the last quarter differs from that of the "
+           "first quarter by more than the last quarter's spread and 10 N eps; else bounded"},
+          {"damping_ratio",
+           "zeta = -ln|lambda| / |ln lambda| of the fastest mode, lambda fitted to its modal "
+           "velocity on a run with kd = 0, g = 0, spin = 0"}}}};
+    for (const auto& r : report.rows) out["rows"].push_back(row_json(r));
+    for (const auto& o : report.orders)
+      out["orders"].push_back({{"problem", o.problem},
+                               {"integrator", o.integrator},
+                               {"observed", number(o.observed)},
+                               {"expected", o.expected},
+                               {"dts", o.dts},
+                               {"note", o.note}});
+    for (const auto& c : report.constraints)
+      out["constraints"]["rows"].push_back({{"iterations", c.iterations},
+                                            {"dt", c.dt},
+                                            {"t_end", c.t_end},
+                                            {"status", c.status},
+                                            {"max_violation", number(c.max_violation)},
+                                            {"final_violation", number(c.final_violation)}});
+    std::cout << out.dump(2) << "\n";
+    return 0;
+  }
+  fmt::print(
+      "Energy error e = (E - E0)/|E0| (peak kinetic energy when E0 = 0) on the undamped "
+      "problems; zeta: damping ratio added to the fastest mode.\n\n");
+  fmt::print("{:<15} {:<18} {:>10} {:>10} {:>6} {:>10} {:>11} {:<9} {:>10} {:>10}  {}\n", "problem",
+             "integrator", "dt", "t_end", "w*h", "max |e|", "drift [1/s]", "behaviour", "zeta",
+             "zeta th.", "note");
+  for (const auto& r : report.rows) {
+    fmt::print("{:<15} {:<18} {:>10.4g} {:>10.4g} {:>6.3g} {:>10} {:>11} {:<9} {:>10} {:>10}  {}\n",
+               r.problem, r.integrator, r.dt, r.t_end, r.omega_h, text(r.max_relative_error),
+               text(r.drift_rate, "{:.2e}"),
+               r.behaviour ? behaviour_name(*r.behaviour) : std::string_view(r.status),
+               text(r.damping_ratio, "{:.3e}"), text(r.damping_ratio_theory, "{:.3e}"), r.reason);
+  }
+  fmt::print("\nOrder of max |e| in dt (methods whose error stays bounded):\n");
+  for (const auto& o : report.orders)
+    fmt::print("  {:<15} {:<18} observed {:>6}  expected {}  {}\n", o.problem, o.integrator,
+               text(o.observed, "{:.3f}"), o.expected, o.note);
+  fmt::print("\nConstraint relaxation: {}\n", report.constraints_note);
+  for (const auto& c : report.constraints)
+    fmt::print("  {:>3} sweeps: max violation {:>10}, final {:>10} ({})\n", c.iterations,
+               text(c.max_violation), text(c.final_violation), c.status);
+  return 0;
+}
+
+}  // namespace
+
+Action add_energy(CLI::App& app) {
+  auto* cmd = app.add_subcommand("energy", "Measure energy drift and numerical damping");
+  auto f = std::make_shared<EnergyFlags>();
+  cmd->add_option("--problem", f->problems, "Problem with an energy (repeatable; default: all)");
+  cmd->add_option("--integrator", f->integrators,
+                  "Integrator (repeatable; default: all, costly direct solvers on large "
+                  "problems skipped)");
+  cmd->add_option("--dt", f->dt, "One step size for every run (default: a sweep in omega h)");
+  cmd->add_option("--t-end", f->t_end,
+                  "End time of every run (default: 1e4 fastest periods, cloth: its t_end)");
+  cmd->add_flag("--quick", f->quick, "Shorter runs");
+  cmd->add_flag("--json", f->json, "Machine-readable output on stdout");
+  return [f]() { return energy(*f); };
+}
+
+}  // namespace odestudy::app
