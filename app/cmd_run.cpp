@@ -75,13 +75,14 @@ int run(const RunFlags& f) {
       parse_flag("--every", f.every, ParameterSpec::integer("every", 1, 1, kMaxSteps, "")));
 
   std::unique_ptr<AtomicFile> csv;
+  const bool with_energy = problem->energy(problem->initial_state()).has_value();
   if (!f.trajectory.empty()) {
     csv = std::make_unique<AtomicFile>("--trajectory", f.trajectory);
     csv->stream() << "t,"
-                  << fmt::format(
-                         "{}",
-                         fmt::join(state_columns(*problem, problem->initial_state().size()), ","))
-                  << "\n";
+                  << fmt::format("{}", fmt::join(state_columns(*problem,
+                                                              problem->initial_state().size()),
+                                                 ","))
+                  << (with_energy ? ",energy" : "") << "\n";
   }
   Observer write_row;
   if (csv) {
@@ -90,6 +91,7 @@ int run(const RunFlags& f) {
       auto& out = csv->stream();
       out << t;
       for (double v : y) out << ',' << v;
+      if (with_energy) out << ',' << *problem->energy(y);
       out << '\n';
     };
   }
@@ -185,7 +187,8 @@ Action add_run(CLI::App& app) {
   cmd->add_option("--rtol", f->rtol, "Relative tolerance (adaptive integrators)");
   cmd->add_option("--atol", f->atol, "Absolute tolerance (adaptive integrators)");
   cmd->add_option("--trajectory", f->trajectory,
-                  "Write t and the state (positions particle-major, then velocities) as CSV");
+                  "Write t, the state (positions particle-major, then velocities) and the energy "
+                  "(where defined) as CSV");
   cmd->add_option("--every", f->every, "With --trajectory: write every K-th step (and the last)");
   cmd->add_flag("--json", f->json, "Machine-readable output on stdout");
   return [f]() { return run(*f); };

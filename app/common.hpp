@@ -62,5 +62,6 @@ Action add_run(CLI::App& app);
 Action add_convergence(CLI::App& app);
 Action add_stability(CLI::App& app);
 Action add_energy(CLI::App& app);
+Action add_report(CLI::App& app);
 
 }  // namespace odestudy::app

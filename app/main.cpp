@@ -21,6 +21,7 @@ int main(int argc, char** argv) {
   add(add_convergence);
   add(add_stability);
   add(add_energy);
+  add(add_report);
   try {
     app.parse(argc, argv);
     for (auto& [sub, action] : commands)

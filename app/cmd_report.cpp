@@ -1,0 +1,295 @@
+// odestudy report [--quick] [--out DIR]: runs the sweeps and the teaching runs, writes their
+// results as data files (the very JSON/CSV that `odestudy convergence|stability|energy|run`
+// print, one schema), then renders the Markdown pages and figures from those files with
+// reports/render.py. A figure can be redrawn from the data without rerunning anything:
+//   /usr/bin/python3 reports/render.py DIR
+//
+// Every job writes to a temporary file that replaces the previous one only when the job
+// succeeds: a failed (or interrupted) job leaves the previous data of that part intact, and
+// the summary names it.
+#include <fcntl.h>
+#include <fmt/format.h>
+#include <sys/stat.h>
+#include <sys/utsname.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <ctime>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+
+#include "app/common.hpp"
+
+namespace odestudy::app {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Job {
+  std::string part;               // which page it feeds
+  std::string output;             // file under DIR/data/ that receives stdout ("" = none)
+  std::vector<std::string> args;  // odestudy arguments
+};
+
+std::string self_path() {
+  std::error_code ec;
+  const fs::path p = fs::read_symlink("/proc/self/exe", ec);
+  return ec ? std::string("odestudy") : p.string();
+}
+
+// Runs `odestudy args...` with stdout into `out_path` (if any); returns the exit code.
+int run_child(const std::string& exe, const std::vector<std::string>& args,
+              const std::string& out_path) {
+  const pid_t pid = ::fork();
+  if (pid < 0) return 127;
+  if (pid == 0) {
+    if (!out_path.empty()) {
+      const int fd = ::open(out_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+      if (fd < 0) ::_exit(126);
+      ::dup2(fd, STDOUT_FILENO);
+      ::close(fd);
+    } else {
+      const int fd = ::open("/dev/null", O_WRONLY);
+      ::dup2(fd, STDOUT_FILENO);
+      ::close(fd);
+    }
+    std::vector<char*> argv;
+    argv.push_back(const_cast<char*>(exe.c_str()));
+    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    ::execv(exe.c_str(), argv.data());
+    ::_exit(127);
+  }
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+std::string num(double v) {
+  return fmt::format("{}", v);
+}
+
+std::vector<Job> jobs(bool quick, const fs::path& data) {
+  std::vector<Job> j;
+  const std::string q = quick ? "--quick" : "";
+  auto with_quick = [&](std::vector<std::string> a) {
+    if (quick) a.push_back(q);
+    return a;
+  };
+  j.push_back(
+      {"convergence", "convergence.json",
+       with_quick({"convergence", "--json", "--csv", (data / "convergence.csv").string()})});
+  j.push_back({"stability", "stability.json", with_quick({"stability", "--json"})});
+  j.push_back({"energy", "energy.json", with_quick({"energy", "--json"})});
+
+  auto traj = [&](const std::string& part, const std::string& file, std::vector<std::string> a) {
+    a.insert(a.begin(), "run");
+    a.push_back("--trajectory");
+    a.push_back((data / file).string());
+    j.push_back({part, "", a});
+  };
+  // Decay: explicit Euler at k h = 0.5 (smooth), 1.5 (oscillating), 2.5 (diverging), beside
+  // implicit Euler.
+  for (double kh : {0.5, 1.5, 2.5})
+    for (const char* m : {"explicit-euler", "implicit-euler"})
+      traj("stability", fmt::format("decay_{}_{}.csv", m, kh),
+           {"--problem", "exponential-decay", "--integrator", m, "--dt", num(kh), "--t-end",
+            num(12 * kh)});
+  // The rotating field's phase portrait: 200 steps of h = 0.1.
+  for (const char* m : {"explicit-euler", "rk4", "verlet", "implicit-euler", "implicit-midpoint"})
+    traj("stability", fmt::format("rotating_{}.csv", m),
+         {"--problem", "rotating-field", "--integrator", m, "--dt", "0.1", "--t-end", "20"});
+  // The anchored, over-damped spring (kd = 10): the exact motion creeps back to the rest
+  // length without overshoot; explicit Euler overshoots it from h = 0.208 and explodes from
+  // h = 0.225 (`odestudy stability --test spring` measures both).
+  const std::vector<std::string> spring = {"--problem", "damped-spring", "--set", "anchored=true",
+                                           "--set",     "spin=0",        "--set", "kd=10"};
+  for (const auto& [dt, t_end] : std::vector<std::pair<const char*, const char*>>{
+           {"0.05", "6.6"}, {"0.22", "6.6"}, {"0.25", "6.5"}}) {
+    auto a = spring;
+    a.insert(a.end(), {"--integrator", "explicit-euler", "--dt", dt, "--t-end", t_end});
+    traj("stability", fmt::format("spring_explicit-euler_{}.csv", dt), a);
+  }
+  {
+    auto a = spring;
+    a.insert(a.end(), {"--integrator", "rk4", "--dt", "0.001", "--t-end", "6", "--every", "10"});
+    traj("stability", "spring_reference.csv", a);
+  }
+  // Energy against time: the undamped spring and the undamped cloth.
+  for (const char* m : {"explicit-euler", "symplectic-euler", "verlet", "velocity-verlet", "rk4",
+                        "implicit-euler", "implicit-midpoint"})
+    traj("energy", fmt::format("energy_spring_{}.csv", m),
+         {"--problem", "damped-spring", "--set", "kd=0", "--integrator", m, "--dt", "0.05",
+          "--t-end", quick ? "20" : "100", "--every", "2"});
+  for (const char* m :
+       {"symplectic-euler", "velocity-verlet", "rk4", "implicit-euler-cg", "baraff-witkin"})
+    traj("energy", fmt::format("energy_cloth_{}.csv", m),
+         {"--problem", "cloth", "--set", "kd=0", "--integrator", m, "--dt", "0.0005", "--t-end",
+          quick ? "0.2" : "1", "--every", "10"});
+  // Cloth snapshots: hanging (corners pinned) and falling onto a sphere.
+  struct Snap {
+    const char* name;
+    const char* method;
+    const char* dt;
+    std::vector<std::string> sets;
+  };
+  const std::vector<std::string> hang = {};
+  const std::vector<std::string> fall = {"pinned=none", "obstacle=sphere"};
+  const std::vector<Snap> snaps = {
+      {"hang_stable", "symplectic-euler", "0.0005", hang},
+      {"hang_unstable", "symplectic-euler", "0.002", hang},
+      {"hang_implicit-euler-cg", "implicit-euler-cg", "0.01", hang},
+      {"hang_baraff-witkin", "baraff-witkin", "0.01", hang},
+      {"fall_velocity-verlet", "velocity-verlet", "0.0005", fall},
+      {"fall_verlet-constrained", "verlet-constrained", "0.0005", fall},
+      {"fall_implicit-euler-cg", "implicit-euler-cg", "0.002", fall},
+  };
+  for (const auto& s : snaps) {
+    std::vector<std::string> a = {"--problem", "cloth", "--integrator", s.method,
+                                  "--dt",      s.dt,    "--t-end",      "1"};
+    for (const auto& v : s.sets) a.insert(a.end(), {"--set", v});
+    // Five snapshots; every step for a run expected to blow up, so that its last moments show.
+    const long steps = std::lround(1.0 / std::stod(s.dt));
+    a.insert(a.end(), {"--every", std::string(s.name).find("unstable") != std::string::npos
+                                      ? std::string("1")
+                                      : std::to_string(steps / 4)});
+    traj("cloth", fmt::format("cloth_{}.csv", s.name), a);
+    // The run summary (status, divergence step, penetration) beside the trajectory.
+    a.insert(a.begin(), "run");
+    a.push_back("--json");
+    j.push_back({"cloth", fmt::format("cloth_{}.json", s.name), a});
+  }
+  // Constraint relaxation is part of `odestudy energy` (energy.json).
+  return j;
+}
+
+std::string read_first_line(const std::string& cmd) {
+  FILE* p = ::popen(cmd.c_str(), "r");
+  if (p == nullptr) return "";
+  char buf[512] = {0};
+  std::string line = std::fgets(buf, sizeof buf, p) ? buf : "";
+  ::pclose(p);
+  while (!line.empty() && (line.back() == '\n' || line.back() == '\r')) line.pop_back();
+  return line;
+}
+
+nlohmann::json machine_json(bool quick, const std::vector<std::string>& failed) {
+  utsname u{};
+  ::uname(&u);
+  std::string cpu;
+  std::ifstream info("/proc/cpuinfo");
+  for (std::string line; std::getline(info, line);)
+    if (line.rfind("model name", 0) == 0) {
+      cpu = line.substr(line.find(':') + 2);
+      break;
+    }
+  const std::time_t now = std::time(nullptr);
+  char date[64];
+  std::strftime(date, sizeof date, "%Y-%m-%d %H:%M UTC", std::gmtime(&now));
+  auto pkg = [](const char* name) {
+    return read_first_line(fmt::format("dpkg-query -W -f='${{Version}}' {} 2>/dev/null", name));
+  };
+  return {{"date", date},
+          {"quick", quick},
+          {"machine", fmt::format("{} {} {}", u.sysname, u.release, u.machine)},
+          {"cpu", cpu},
+          {"cores", ::sysconf(_SC_NPROCESSORS_ONLN)},
+          {"compiler", __VERSION__},
+          {"versions",
+           {{"eigen", pkg("libeigen3-dev")},
+            {"sundials", pkg("libsundials-dev")},
+            {"boost", pkg("libboost-dev")},
+            {"spectra", pkg("libspectra-dev")},
+            {"fmt", pkg("libfmt-dev")},
+            {"nlohmann-json", pkg("nlohmann-json3-dev")},
+            {"cli11", pkg("libcli11-dev")},
+            {"matplotlib", pkg("python3-matplotlib")}}},
+          {"failed_parts", failed}};
+}
+
+int report(bool quick, const std::string& out) {
+  const fs::path dir = out.empty() ? fs::path("reports") : fs::path(out);
+  const fs::path data = dir / "data";
+  std::error_code ec;
+  fs::create_directories(data, ec);
+  if (ec)
+    throw UsageError(fmt::format("--out: cannot create '{}': {}", data.string(), ec.message()));
+  // Stage each job's output beside its final name; rename on success only. Staging folders
+  // left by an interrupted run are removed.
+  for (const auto& entry : fs::directory_iterator(data, ec))
+    if (entry.path().filename().string().rfind(".staging.", 0) == 0) fs::remove_all(entry, ec);
+  const fs::path stage = data / fmt::format(".staging.{}", static_cast<long>(::getpid()));
+  fs::create_directories(stage, ec);
+  const std::string exe = self_path();
+  const bool tty = ::isatty(STDERR_FILENO) != 0;
+  const auto all = jobs(quick, stage);
+  std::vector<std::string> failed;
+  const auto start = std::chrono::steady_clock::now();
+  for (std::size_t i = 0; i < all.size(); ++i) {
+    const Job& job = all[i];
+    if (tty)
+      fmt::print(stderr, "[report {}/{}] {}: {}\n", i + 1, all.size(), job.part,
+                 fmt::join(job.args.begin(),
+                           job.args.begin() + std::min<std::size_t>(5, job.args.size()), " "));
+    const std::string tmp = job.output.empty() ? "" : (stage / job.output).string();
+    const int code = run_child(exe, job.args, tmp);
+    if (code != 0) {
+      failed.push_back(fmt::format("{} ({}: exit {})", job.part, fmt::join(job.args, " "), code));
+      continue;
+    }
+  }
+  // Move every staged file that belongs to a part without failures into place.
+  auto part_failed = [&](const std::string& part) {
+    for (const auto& f : failed)
+      if (f.rfind(part + " ", 0) == 0) return true;
+    return false;
+  };
+  for (const auto& job : all) {
+    if (part_failed(job.part)) continue;
+    std::vector<std::string> files;
+    if (!job.output.empty()) files.push_back(job.output);
+    for (std::size_t a = 0; a + 1 < job.args.size(); ++a)
+      if (job.args[a] == "--trajectory" || job.args[a] == "--csv")
+        files.push_back(fs::path(job.args[a + 1]).filename().string());
+    for (const auto& f : files)
+      if (fs::exists(stage / f)) fs::rename(stage / f, data / f, ec);
+  }
+  fs::remove_all(stage, ec);
+  {
+    AtomicFile meta("--out", (data / "meta.json").string());
+    meta.stream() << machine_json(quick, failed).dump(2) << "\n";
+    meta.commit();
+  }
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  fmt::print("report: {} jobs in {:.0f} s, data in {}\n", all.size(), seconds, data.string());
+  for (const auto& f : failed) fmt::print("report: FAILED part {}; its previous data is kept\n", f);
+
+  // Render the pages and figures from the data.
+  const fs::path script = fs::path(ODESTUDY_SOURCE_DIR) / "reports" / "render.py";
+  const int rendered = run_child("/usr/bin/python3", {script.string(), dir.string()}, "");
+  if (rendered != 0) {
+    fmt::print("report: rendering failed (exit {}): run /usr/bin/python3 {} {} to see why\n",
+               rendered, script.string(), dir.string());
+    return 1;
+  }
+  fmt::print("report: pages in {}\n", (dir / "README.md").string());
+  return failed.empty() ? 0 : 1;
+}
+
+}  // namespace
+
+Action add_report(CLI::App& app) {
+  auto* cmd = app.add_subcommand("report", "Run every study and render the Markdown reports");
+  auto quick = std::make_shared<bool>(false);
+  auto out = std::make_shared<std::string>();
+  cmd->add_flag("--quick", *quick, "Reduced sweeps (well under a minute)");
+  cmd->add_option("--out", *out, "Output directory (default: reports)");
+  return [quick, out]() { return report(*quick, *out); };
+}
+
+}  // namespace odestudy::app
