@@ -55,6 +55,11 @@ target_link_libraries(odestudy_core
           SUNDIALS::sunmatrixdense_shared SUNDIALS::sunmatrixsparse_shared
           SUNDIALS::sunlinsoldense_shared SUNDIALS::sunlinsolklu_shared
           SUNDIALS::sunlinsolpcg_shared SUNDIALS::sunlinsolspgmr_shared)
+# OpenMP: the cloth kernels and CG products run on all cores (deterministically, see cloth.hpp).
+find_package(OpenMP)
+if(OpenMP_CXX_FOUND)
+  target_link_libraries(odestudy_core PUBLIC OpenMP::OpenMP_CXX)
+endif()
 if(Boost_FOUND)
   target_compile_definitions(odestudy_core PUBLIC ODESTUDY_HAVE_ODEINT=1)
   target_link_libraries(odestudy_core PRIVATE Boost::headers)

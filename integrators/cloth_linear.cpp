@@ -167,7 +167,7 @@ void LinearizedImplicitEuler::apply_matrix_free(double h, CRef p, VRef out) {
   system_->apply_stiffness(t_, x_, v_, kind_, q_, kq_);
   out = mass_.cwiseProduct(q_) - h * h * kq_;
   if (damping_) {
-    dq_.noalias() = D_ * q_;
+    symmetric_product(D_, q_, dq_);
     out -= h * dq_;
   }
   out = (free_.array() > 0.0).select(out, p);
@@ -203,7 +203,7 @@ StepStatus LinearizedImplicitEuler::step(const Problem& p, double t, double h, V
     // problems that refill in place, like the cloth, never take this branch).
     if (!jacobian_patterns_unchanged()) build_system_pattern();
     fill_system(h);
-    kv_.noalias() = K_ * v_;
+    symmetric_product(K_, v_, kv_);
   } else {
     if (damping_) m.force_jacobians(t, x_, v_, nullptr, &D_, kind_);
     m.apply_stiffness(t, x_, v_, kind_, v_, kv_);
@@ -221,8 +221,8 @@ StepStatus LinearizedImplicitEuler::step(const Problem& p, double t, double h, V
     cg = preconditioned_cg([&](CRef q, VRef out) { apply_matrix_free(h, q, out); },
                            inverse_diagonal_, b_, dv_, options_.tol, options_.max_iterations, cg_);
   } else {
-    cg = preconditioned_cg([&](CRef q, VRef out) { out.noalias() = A_ * q; }, inverse_diagonal_, b_,
-                           dv_, options_.tol, options_.max_iterations, cg_);
+    cg = preconditioned_cg([&](CRef q, VRef out) { symmetric_product(A_, q, out); },
+                           inverse_diagonal_, b_, dv_, options_.tol, options_.max_iterations, cg_);
   }
   ++stats.linear_solves;
   stats.linear_iterations += cg.iterations;

@@ -1,13 +1,29 @@
 #include "problems/cloth/cloth.hpp"
 
+#include "problems/cloth/parallel.hpp"
+
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
+#include <stdexcept>
 
 namespace odestudy {
 
 namespace {
+
+// Below this many springs a kernel runs on one thread: the fork and the barrier between
+// colours (a few microseconds) would cost more than the second core gains.
+constexpr std::size_t kParallelSprings = 16384;
+
+// The record's spring with its law folded into k (k() of an absolute-law spring is ks).
+Spring spring_of(double k, double kd, double l0) {
+  return Spring{k, kd, l0, SpringLaw::absolute};
+}
+
+using Vec3Map = Eigen::Map<Vec3>;
+using CVec3Map = Eigen::Map<const Vec3>;
 
 PinMode pin_mode(const std::string& name) {
   if (name == "corners") return PinMode::corners;
@@ -102,13 +118,11 @@ Cloth::Cloth(const Parameters& p)
       obstacle_(make_obstacle(p, p.real("size"))) {
   const SpringLaw law = p.choice("law") == "strain" ? SpringLaw::strain : SpringLaw::absolute;
   const double ks[] = {p.real("ks_structural"), p.real("ks_shear"), p.real("ks_bend")};
-  std::vector<std::pair<Eigen::Index, Eigen::Index>> pairs;
   std::vector<DistanceLink> links;
   for (const GridLink& link : grid_links(n_)) {
     const double l0 = (rest_.segment<3>(3 * link.j) - rest_.segment<3>(3 * link.i)).norm();
     const Spring spring{ks[static_cast<int>(link.type)], kd_, l0, law};
     springs_.push_back({link.i, link.j, spring, link.type});
-    pairs.emplace_back(link.i, link.j);
     if (link.type == SpringType::structural) links.push_back({link.i, link.j, l0});
   }
 
@@ -119,6 +133,11 @@ Cloth::Cloth(const Parameters& p)
     inverse_mass_.segment<3>(3 * q).setZero();
     particle_inverse_mass[q] = 0.0;
   }
+  pack_springs();
+  // The pattern's pairs in the kernels' order, so that packed spring s is pair s.
+  std::vector<std::pair<Eigen::Index, Eigen::Index>> pairs;
+  pairs.reserve(packed_.size());
+  for (const PackedSpring& s : packed_) pairs.emplace_back(s.i, s.j);
   pattern_ = BlockPattern(particles, pairs);
   constraints_ = ClothConstraints(std::move(links), std::move(particle_inverse_mass), pinned_,
                                   rest_, obstacle_, spacing_);
@@ -130,33 +149,95 @@ Vec Cloth::initial_state() const {
   return y;
 }
 
-void Cloth::eval_force(double /*t*/, CRef x, CRef v, VRef f) const {
-  f.setZero();
-  const Eigen::Index particles = n_ * n_;
-  for (Eigen::Index p = 0; p < particles; ++p) f[3 * p + 2] = -particle_mass_ * g_;
-  for (const ClothSpring& s : springs_) {
-    // The notes' spring-damper force on i; the force on j is its negative.
-    const Vec3 fi = spring_force(s.spring, x.segment<3>(3 * s.i), x.segment<3>(3 * s.j),
-                                 v.segment<3>(3 * s.i), v.segment<3>(3 * s.j));
-    f.segment<3>(3 * s.i) += fi;
-    f.segment<3>(3 * s.j) -= fi;
+void Cloth::pack_springs() {
+  // Greedy colouring in grid order: each spring takes the lowest colour neither of its
+  // particles has yet. A particle meets at most 12 springs, so at most 23 colours arise.
+  using Mask = std::uint64_t;
+  std::vector<Mask> used(static_cast<std::size_t>(n_ * n_), 0);
+  std::vector<int> colour(springs_.size());
+  int colours = 0;
+  for (std::size_t s = 0; s < springs_.size(); ++s) {
+    Mask& a = used[static_cast<std::size_t>(springs_[s].i)];
+    Mask& b = used[static_cast<std::size_t>(springs_[s].j)];
+    const Mask taken = a | b;
+    if (~taken == 0) throw std::logic_error("cloth: more than 64 spring colours");
+    const int c = std::countr_one(taken);
+    a |= Mask{1} << c;
+    b |= Mask{1} << c;
+    colour[s] = c;
+    colours = std::max(colours, c + 1);
   }
-  // f -= anchor_ks (x - x_rest)
-  if (anchor_ks_ > 0.0) f -= anchor_ks_ * (x - rest_);
-  if (obstacle_.active()) {
-    Penetration pen;
-    for (Eigen::Index p = 0; p < particles; ++p)
-      if (obstacle_.penetrates(x.segment<3>(3 * p), pen))
-        f.segment<3>(3 * p) += penalty_force(k_contact_, pen);
+  // Counting sort by colour, stable: grid order within a colour.
+  colour_begin_.assign(static_cast<std::size_t>(colours) + 1, 0);
+  for (int c : colour) ++colour_begin_[static_cast<std::size_t>(c) + 1];
+  for (std::size_t c = 0; c < static_cast<std::size_t>(colours); ++c)
+    colour_begin_[c + 1] += colour_begin_[c];
+  std::vector<std::size_t> next(colour_begin_.begin(), colour_begin_.end() - 1);
+  packed_.resize(springs_.size());
+  for (std::size_t s = 0; s < springs_.size(); ++s) {
+    const ClothSpring& cs = springs_[s];
+    packed_[next[static_cast<std::size_t>(colour[s])]++] = {
+        static_cast<std::int32_t>(cs.i), static_cast<std::int32_t>(cs.j), cs.spring.k(),
+        cs.spring.kd, cs.spring.l0};
   }
 }
 
-Mat3 Cloth::pair_stiffness(const ClothSpring& s, CRef x, CRef v, Stiffness kind) const {
+template <class Body>
+void Cloth::for_each_spring(const Body& body) const {
+  [[maybe_unused]] const int threads = kernel_threads();
+#pragma omp parallel num_threads(threads) if (threads > 1 && packed_.size() >= kParallelSprings)
+  for (std::size_t c = 0; c + 1 < colour_begin_.size(); ++c) {
+    const auto begin = static_cast<std::ptrdiff_t>(colour_begin_[c]);
+    const auto end = static_cast<std::ptrdiff_t>(colour_begin_[c + 1]);
+    // The barrier at the end of the loop keeps colours apart.
+#pragma omp for schedule(static)
+    for (std::ptrdiff_t s = begin; s < end; ++s) body(static_cast<std::size_t>(s));
+  }
+}
+
+template <class Body>
+void Cloth::for_each_particle(const Body& body) const {
+  [[maybe_unused]] const int threads = kernel_threads();
+  const Eigen::Index particles = n_ * n_;
+#pragma omp parallel for schedule(static) \
+    num_threads(threads) if (threads > 1 && packed_.size() >= kParallelSprings)
+  for (Eigen::Index p = 0; p < particles; ++p) body(p);
+}
+
+void Cloth::eval_force(double /*t*/, CRef x, CRef v, VRef f) const {
+  const double* xs = x.data();
+  const double* vs = v.data();
+  double* fs = f.data();
+  const double weight = -particle_mass_ * g_;
+  for_each_particle([&](Eigen::Index p) { Vec3Map(fs + 3 * p) = Vec3(0.0, 0.0, weight); });
+  for_each_spring([&](std::size_t k) {
+    const PackedSpring& s = packed_[k];
+    // The notes' spring-damper force on i; the force on j is its negative.
+    const Vec3 fi =
+        spring_force(spring_of(s.k, s.kd, s.l0), CVec3Map(xs + 3 * s.i), CVec3Map(xs + 3 * s.j),
+                     CVec3Map(vs + 3 * s.i), CVec3Map(vs + 3 * s.j));
+    Vec3Map(fs + 3 * s.i) += fi;
+    Vec3Map(fs + 3 * s.j) -= fi;
+  });
+  if (anchor_ks_ == 0.0 && !obstacle_.active()) return;
+  const double* rest = rest_.data();
+  for_each_particle([&](Eigen::Index p) {
+    // f -= anchor_ks (x - x_rest)
+    Vec3Map fp(fs + 3 * p);
+    const CVec3Map xp(xs + 3 * p);
+    if (anchor_ks_ > 0.0) fp -= anchor_ks_ * (xp - CVec3Map(rest + 3 * p));
+    Penetration pen;
+    if (obstacle_.active() && obstacle_.penetrates(xp, pen)) fp += penalty_force(k_contact_, pen);
+  });
+}
+
+Mat3 Cloth::pair_stiffness(const PackedSpring& s, CRef x, CRef v, Stiffness kind) const {
+  const Spring spring = spring_of(s.k, s.kd, s.l0);
   const Vec3 xi = x.segment<3>(3 * s.i);
   const Vec3 xj = x.segment<3>(3 * s.j);
-  Mat3 B = spring_stiffness_block(s.spring, xi, xj, kind == Stiffness::spring_definite);
-  if (kind == Stiffness::exact && s.spring.kd > 0.0)
-    B += damper_position_block(s.spring, xi, xj, v.segment<3>(3 * s.i), v.segment<3>(3 * s.j));
+  Mat3 B = spring_stiffness_block(spring, xi, xj, kind == Stiffness::spring_definite);
+  if (kind == Stiffness::exact && s.kd > 0.0)
+    B += damper_position_block(spring, xi, xj, v.segment<3>(3 * s.i), v.segment<3>(3 * s.j));
   return B;
 }
 
@@ -176,30 +257,38 @@ void Cloth::eval_force_jacobians(double /*t*/, CRef x, CRef v, SpMat* K, SpMat* 
                                  Stiffness kind) const {
   if (K != nullptr) pattern_.reset(*K);
   if (D != nullptr) pattern_.reset(*D);
-  for (std::size_t k = 0; k < springs_.size(); ++k) {
-    const ClothSpring& s = springs_[k];
+  for_each_spring([&](std::size_t k) {
+    const PackedSpring& s = packed_[k];
     if (K != nullptr) pattern_.add_pair(*K, k, pair_stiffness(s, x, v, kind));
-    if (D != nullptr && s.spring.kd > 0.0)
-      pattern_.add_pair(
-          *D, k, damper_velocity_block(s.spring, x.segment<3>(3 * s.i), x.segment<3>(3 * s.j)));
-  }
-  if (K == nullptr) return;
-  Mat3 B;
-  for (Eigen::Index p = 0; p < n_ * n_; ++p)
+    if (D != nullptr && s.kd > 0.0)
+      pattern_.add_pair(*D, k,
+                        damper_velocity_block(spring_of(s.k, s.kd, s.l0), x.segment<3>(3 * s.i),
+                                              x.segment<3>(3 * s.j)));
+  });
+  if (K == nullptr || (anchor_ks_ == 0.0 && !obstacle_.active())) return;
+  for_each_particle([&](Eigen::Index p) {
+    Mat3 B;
     if (particle_stiffness(p, x, kind, B)) pattern_.add_diagonal(*K, p, B);
+  });
 }
 
 void Cloth::apply_stiffness(double /*t*/, CRef x, CRef v, Stiffness kind, CRef p, VRef out) const {
-  out.setZero();
-  for (const ClothSpring& s : springs_) {
+  const double* ps = p.data();
+  double* os = out.data();
+  for_each_particle([&](Eigen::Index q) { Vec3Map(os + 3 * q).setZero(); });
+  for_each_spring([&](std::size_t k) {
+    const PackedSpring& s = packed_[k];
     // K_ii p_i + K_ij p_j = B (p_j - p_i) on i, and the negative on j.
-    const Vec3 d = pair_stiffness(s, x, v, kind) * (p.segment<3>(3 * s.j) - p.segment<3>(3 * s.i));
-    out.segment<3>(3 * s.i) += d;
-    out.segment<3>(3 * s.j) -= d;
-  }
-  Mat3 B;
-  for (Eigen::Index q = 0; q < n_ * n_; ++q)
-    if (particle_stiffness(q, x, kind, B)) out.segment<3>(3 * q) += B * p.segment<3>(3 * q);
+    const Vec3 d =
+        pair_stiffness(s, x, v, kind) * (CVec3Map(ps + 3 * s.j) - CVec3Map(ps + 3 * s.i));
+    Vec3Map(os + 3 * s.i) += d;
+    Vec3Map(os + 3 * s.j) -= d;
+  });
+  if (anchor_ks_ == 0.0 && !obstacle_.active()) return;
+  for_each_particle([&](Eigen::Index q) {
+    Mat3 B;
+    if (particle_stiffness(q, x, kind, B)) Vec3Map(os + 3 * q) += B * CVec3Map(ps + 3 * q);
+  });
 }
 
 std::optional<double> Cloth::energy(CRef y) const {

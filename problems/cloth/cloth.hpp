@@ -24,6 +24,14 @@
 //                    curvature term dropped, so that -K is positive semi-definite
 // and D = df/dv from the dampers. Both share one block pattern built at construction.
 //
+// The kernels (force, K and D assembly, matrix-free K p) visit the springs in colours: a
+// greedy colouring of the spring list such that no two springs of one colour share a
+// particle. Within a colour the springs are independent, so OpenMP threads split a colour
+// between them without atomics, and every particle receives its springs' contributions in
+// the same order (colour by colour, grid order within a colour) whatever the number of
+// threads: the results are bitwise identical to the serial ones. The springs are stored for
+// this traversal as 32-byte records (two particle indices, k, kd, l0) in colour order.
+//
 // Defaults (n = 10, size 1 m, mass 1 kg, so m = 0.01 kg and s = 1/9 m; ks_structural = 1e4,
 // ks_shear = 1e3, ks_bend = 1e2 N/m, kd = 1 N s/m, absolute law, g = 9.81 m/s^2, corners
 // pinned, no anchors, no obstacle; t_end = 2 s). At rest the stiffest mode of M^-1 K has
@@ -37,6 +45,7 @@
 // of -M^-1 D, is 959 /s.
 #pragma once
 
+#include <cstdint>
 #include <memory>
 #include <vector>
 
@@ -86,6 +95,8 @@ class Cloth final : public MechanicalProblem {
   double contact_stiffness() const { return k_contact_; }
   // The pattern every K and D of this cloth has.
   const SpMat& stiffness_pattern() const { return pattern_.pattern(); }
+  // The number of spring colours (see the header comment).
+  std::size_t colours() const { return colour_begin_.size() - 1; }
 
  protected:
   void eval_force(double t, CRef x, CRef v, VRef f) const override;
@@ -93,8 +104,25 @@ class Cloth final : public MechanicalProblem {
                             Stiffness kind) const override;
 
  private:
-  // K_ij of spring s for the requested kind.
-  Mat3 pair_stiffness(const ClothSpring& s, CRef x, CRef v, Stiffness kind) const;
+  // A spring as the kernels read it; k = ks / s of its law.
+  struct PackedSpring {
+    std::int32_t i = 0;
+    std::int32_t j = 0;
+    double k = 0.0;
+    double kd = 0.0;
+    double l0 = 0.0;
+  };
+  // body(s) for every packed spring s, colour after colour, a colour split between threads.
+  template <class Body>
+  void for_each_spring(const Body& body) const;
+  // body(p) for every particle p, split between threads.
+  template <class Body>
+  void for_each_particle(const Body& body) const;
+  // Greedy colouring of springs_ into packed_ and colour_begin_.
+  void pack_springs();
+
+  // K_ij of packed spring s for the requested kind.
+  Mat3 pair_stiffness(const PackedSpring& s, CRef x, CRef v, Stiffness kind) const;
   // The diagonal block of particle p from anchors and contact; false if it is zero.
   bool particle_stiffness(Eigen::Index p, CRef x, Stiffness kind, Mat3& B) const;
 
@@ -108,6 +136,8 @@ class Cloth final : public MechanicalProblem {
   Vec rest_;
   Vec inverse_mass_;
   std::vector<ClothSpring> springs_;
+  std::vector<PackedSpring> packed_;       // in colour order
+  std::vector<std::size_t> colour_begin_;  // colour c is packed_[colour_begin_[c] .. [c + 1])
   std::vector<Eigen::Index> pinned_;
   Obstacle obstacle_;
   BlockPattern pattern_;

@@ -1,0 +1,32 @@
+find_package(benchmark REQUIRED)
+
+# The shared support (scenes, thread count, machine ceilings, counters).
+add_library(odestudy_bench_support STATIC bench_support.cpp)
+target_compile_options(odestudy_bench_support PRIVATE ${ODESTUDY_WARNINGS})
+target_link_libraries(odestudy_bench_support PUBLIC odestudy::core benchmark::benchmark)
+
+foreach(name bench_kernels bench_steps bench_work_precision)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${name}.cpp)
+    add_executable(${name} ${name}.cpp)
+    target_compile_options(${name} PRIVATE ${ODESTUDY_WARNINGS})
+    target_link_libraries(${name} PRIVATE odestudy_bench_support fmt::fmt nlohmann_json::nlohmann_json)
+  endif()
+endforeach()
+
+# Smoke tests: each binary runs its smallest size for a moment (in the default suite).
+if(ODESTUDY_BUILD_TESTS)
+  set(smoke_kernels bench_kernels "--benchmark_filter=/n:16/")
+  set(smoke_steps bench_steps "--benchmark_filter=/n:16/")
+  set(smoke_work_precision bench_work_precision --smoke)
+  foreach(smoke smoke_kernels smoke_steps smoke_work_precision)
+    list(GET ${smoke} 0 binary)
+    list(SUBLIST ${smoke} 1 -1 arguments)
+    if(TARGET ${binary})
+      if(NOT binary STREQUAL "bench_work_precision")
+        list(APPEND arguments --benchmark_min_time=0.01)
+      endif()
+      add_test(NAME ${binary}_smoke COMMAND ${binary} ${arguments})
+      set_tests_properties(${binary}_smoke PROPERTIES LABELS bench TIMEOUT 60)
+    endif()
+  endforeach()
+endif()

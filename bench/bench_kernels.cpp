@@ -1,0 +1,175 @@
+// The cloth's inner kernels at n = 16 .. 256 on 1 and 2 threads: the force (springs and
+// dampers), the stiffness assembly (values refilled in the fixed pattern), the products with
+// A = M - h^2 K assembled and matrix-free, and CG iterations with the assembled A. Each
+// reports springs/s, ns per spring, the bytes, flops, square roots and divisions per spring
+// counted from the code (see the cost functions below), and time / floor, where the floor
+// comes from this binary's own triad and arithmetic measurements (bench_support.hpp).
+#include "bench/bench_support.hpp"
+#include "integrators/cloth_linear.hpp"
+
+namespace odestudy::bench {
+
+namespace {
+
+// The implicit step size of the products (the system matrix of implicit-euler-cg).
+constexpr double kH = 1e-3;
+constexpr long kCgIterations = 10;
+
+struct Scene {
+  std::unique_ptr<Cloth> cloth;
+  Vec y, f;
+  double springs = 0.0, particles = 0.0, dofs = 0.0;
+
+  explicit Scene(int n) : cloth(make_cloth(n)), y(stirred_state(*cloth)), f(cloth->dofs()) {
+    springs = static_cast<double>(cloth->springs().size());
+    particles = static_cast<double>(n) * n;
+    dofs = 3.0 * particles;
+  }
+  auto x() const { return y.head(cloth->dofs()); }
+  auto v() const { return y.tail(cloth->dofs()); }
+};
+
+// Cloth::eval_force: per spring its 32-byte record; per particle x and v read once, f
+// written once (24 B each). Per spring d = xj - xi (3), L = |d| (5, 1 sqrt), r = d / L (3
+// divisions), u = vj - vi (3), u.r (5), k (L - l0) + kd u.r (4), (...) r (3), f_i += and
+// f_j -= (6): 29 flops.
+KernelCost force_cost(const Scene& s) {
+  return {32.0 * s.springs + 72.0 * s.particles, 29.0 * s.springs, s.springs, 3.0 * s.springs};
+}
+
+// The 3x3 block K_ij of a spring (spring_stiffness_block): d (3), L (5, 1 sqrt), r (3
+// divisions), 1 - l0 / L (1, 1 division), r r^T (9), I - r r^T (3), t (I - r r^T) (9),
+// + r r^T (9), k (...) (9): 48 flops, 1 sqrt, 4 divisions.
+constexpr double kBlockFlops = 48.0;
+constexpr double kBlockDivides = 4.0;
+
+// Cloth::eval_force_jacobians into a K that holds the pattern: the pattern check reads both
+// index arrays (2 x (4 nnz + 4 (N+1))), the reset zeroes the values (8 nnz); per spring its
+// record (32 B), its block offsets (48 B) and its two off-diagonal blocks read and written
+// (4 x 72 B); per particle x (24 B) and its diagonal block read and written (144 B). Per
+// spring the block and its four += (36 flops).
+KernelCost assembly_cost(const Scene& s, double nnz) {
+  const double index_bytes = 2.0 * (4.0 * nnz + 4.0 * (s.dofs + 1.0));
+  return {index_bytes + 8.0 * nnz + 368.0 * s.springs + 168.0 * s.particles,
+          (kBlockFlops + 36.0) * s.springs, s.springs, kBlockDivides * s.springs};
+}
+
+// A q through symmetric_product: values and row indices (12 B per nonzero), column starts
+// (4 B per column), q read and out written (16 B per DOF); 2 flops per nonzero.
+KernelCost assembled_product_cost(const Scene& s, double nnz) {
+  return {12.0 * nnz + 4.0 * (s.dofs + 1.0) + 16.0 * s.dofs, 2.0 * nnz, 0.0, 0.0};
+}
+
+// Cloth::apply_stiffness then out = m q - h^2 K q: per spring its record and the block, B
+// (p_j - p_i) (18) and the two updates (6); per particle x, p read and K p written (72 B),
+// then m, q, K p read and out written (96 B), 3 flops per DOF.
+KernelCost matrix_free_product_cost(const Scene& s) {
+  return {32.0 * s.springs + 168.0 * s.particles, (kBlockFlops + 24.0) * s.springs + 3.0 * s.dofs,
+          s.springs, kBlockDivides * s.springs};
+}
+
+// preconditioned_cg for kCgIterations iterations: per iteration one product and the vector
+// passes as written (p.Ap 2, x += 2 + 1, r -= 2 + 1, |r|^2 1, z = P r 2 + 1, r.z 2, p = z + b p
+// 2 + 1: 19 vectors of 8 B per DOF, 15 flops per DOF); once per solve x = 0, |b|^2, r = b,
+// z = P r, p = z, r.z (12 vectors).
+KernelCost cg_cost(const Scene& s, double nnz) {
+  const KernelCost product = assembled_product_cost(s, nnz);
+  const double iterations = static_cast<double>(kCgIterations);
+  return {iterations * (product.bytes + 19.0 * 8.0 * s.dofs) + 12.0 * 8.0 * s.dofs,
+          iterations * (product.flops + 15.0 * s.dofs) + 4.0 * s.dofs, 0.0, 0.0};
+}
+
+// A = M - h^2 K with K the notes' definite stiffness at the scene's state (every DOF given
+// the particle mass, so A is SPD; the pins do not change the cost).
+SpMat system_matrix(const Scene& s) {
+  SpMat K;
+  s.cloth->force_jacobians(0.0, s.x(), s.v(), &K, nullptr, Stiffness::spring_definite);
+  SpMat A = -kH * kH * K;
+  for (Eigen::Index i = 0; i < A.rows(); ++i) A.coeffRef(i, i) += s.cloth->particle_mass();
+  A.makeCompressed();
+  return A;
+}
+
+// Runs `call` in the timed loop on the requested threads and reports it against `cost`.
+template <class Call>
+void run_kernel(benchmark::State& state, const Scene& s, const KernelCost& cost, const Call& call) {
+  const int threads = set_threads(static_cast<int>(state.range(1)));
+  call();  // warm-up
+  Stopwatch w;
+  w.start();
+  for (auto _ : state) {
+    call();
+    benchmark::ClobberMemory();
+  }
+  report_kernel(state, cost, s.springs, threads, w.seconds());
+  set_threads(1);
+}
+
+void force(benchmark::State& state) {
+  Scene s(static_cast<int>(state.range(0)));
+  run_kernel(state, s, force_cost(s), [&] { s.cloth->force(0.0, s.x(), s.v(), s.f); });
+}
+
+void assembly(benchmark::State& state) {
+  Scene s(static_cast<int>(state.range(0)));
+  SpMat K;
+  s.cloth->force_jacobians(0.0, s.x(), s.v(), &K, nullptr, Stiffness::spring_definite);
+  run_kernel(state, s, assembly_cost(s, static_cast<double>(K.nonZeros())), [&] {
+    s.cloth->force_jacobians(0.0, s.x(), s.v(), &K, nullptr, Stiffness::spring_definite);
+  });
+}
+
+void product_assembled(benchmark::State& state) {
+  Scene s(static_cast<int>(state.range(0)));
+  const SpMat A = system_matrix(s);
+  const Vec q = s.v();
+  run_kernel(state, s, assembled_product_cost(s, static_cast<double>(A.nonZeros())),
+             [&] { symmetric_product(A, q, s.f); });
+}
+
+void product_matrix_free(benchmark::State& state) {
+  Scene s(static_cast<int>(state.range(0)));
+  const Vec q = s.v();
+  const Vec mass = Vec::Constant(s.cloth->dofs(), s.cloth->particle_mass());
+  Vec kq(s.cloth->dofs());
+  run_kernel(state, s, matrix_free_product_cost(s), [&] {
+    s.cloth->apply_stiffness(0.0, s.x(), s.v(), Stiffness::spring_definite, q, kq);
+    s.f = mass.cwiseProduct(q) - kH * kH * kq;  // (M - h^2 K) q
+  });
+}
+
+void cg_iterations(benchmark::State& state) {
+  Scene s(static_cast<int>(state.range(0)));
+  const SpMat A = system_matrix(s);
+  const Vec inverse_diagonal = A.diagonal().cwiseInverse();
+  const Vec b = s.v();
+  CgWorkspace w;
+  w.resize(s.cloth->dofs());
+  // Tolerance 0: exactly kCgIterations iterations every call.
+  run_kernel(state, s, cg_cost(s, static_cast<double>(A.nonZeros())), [&] {
+    preconditioned_cg([&](CRef q, VRef out) { symmetric_product(A, q, out); }, inverse_diagonal, b,
+                      s.f, 0.0, kCgIterations, w);
+  });
+  state.counters["cg_iterations_per_call"] = kCgIterations;
+}
+
+void sizes_and_threads(benchmark::internal::Benchmark* b) {
+  b->ArgNames({"n", "threads"});
+  for (int n : kSizes)
+    for (int t = 1; t <= std::min(2, max_threads()); ++t) b->Args({n, t});
+  b->UseRealTime()->Unit(benchmark::kMicrosecond);
+}
+
+BENCHMARK(force)->Apply(sizes_and_threads);
+BENCHMARK(assembly)->Apply(sizes_and_threads);
+BENCHMARK(product_assembled)->Apply(sizes_and_threads);
+BENCHMARK(product_matrix_free)->Apply(sizes_and_threads);
+BENCHMARK(cg_iterations)->Apply(sizes_and_threads);
+
+}  // namespace
+
+}  // namespace odestudy::bench
+
+int main(int argc, char** argv) {
+  return odestudy::bench::run_benchmarks(argc, argv);
+}

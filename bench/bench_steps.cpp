@@ -1,0 +1,142 @@
+// One step of every registered integrator on the default cloth at n = 16 .. 256, with the
+// peers (arkode-rk4, odeint-rk4, CVODE BDF) on the same right-hand side, so that ratios such as
+// rk4 / arkode-rk4 come from one run. Counters: steps/s (items), force evaluations, linear
+// iterations and (adaptive methods) internal steps per step() call.
+//
+// Step size h(n) = min(RK4's imaginary limit 2 sqrt 2 / omega_max / 4, explicit Euler's damping
+// limit 2 / rate_max / 2), with omega_max = 2.07e3 n / 10 rad/s and rate_max = 959 (n / 10)^2 /s
+// scaled from the n = 10 values in cloth.hpp (omega ~ 1 / sqrt(m) ~ n, rate ~ 1 / m ~ n^2),
+// so that every explicit method is stable and the state stays physical. Fixed-step methods
+// restart from the initial state every kRestart steps (outside the timing). Adaptive methods
+// are called with the same h in CVODE's / ARKODE's normal mode, continuing; the time per
+// internal step is reported beside the time per call.
+#include <algorithm>
+#include <cmath>
+
+#include "bench/bench_support.hpp"
+#include "integrators/registry.hpp"
+#include "integrators/sundials/arkode.hpp"
+#include "integrators/sundials/cvode.hpp"
+
+namespace odestudy::bench {
+
+namespace {
+
+constexpr long kRestart = 1000;
+
+double step_size(int n) {
+  const double scale = static_cast<double>(n) / 10.0;
+  const double rk4 = 0.25 * 2.0 * std::sqrt(2.0) / (2.07e3 * scale);
+  const double euler = 0.5 * 2.0 / (959.0 * scale * scale);
+  return std::min(rk4, euler);
+}
+
+// The largest n each method is run at, where one step takes too long beyond (a sparse LU of
+// the 3 n^2 or 6 n^2 unknowns); the report states the skips.
+int largest_size(const std::string& method) {
+  if (method == "implicit-euler" || method == "implicit-midpoint") return 32;
+  if (method == "cvode-bdf-spgmr") return 128;
+  if (method.starts_with("cvode")) return 64;
+  return 256;
+}
+
+long internal_steps(const Integrator& integrator) {
+  if (const auto* c = dynamic_cast<const CvodeIntegrator*>(&integrator))
+    return c->solver_counters().steps;
+  if (const auto* a = dynamic_cast<const ArkodeIntegrator*>(&integrator))
+    return a->solver_counters().steps;
+  return 0;
+}
+
+struct Variant {
+  std::string label;  // benchmark name
+  std::string method;
+  std::vector<std::string> options;
+};
+
+void one_step(benchmark::State& state, const Variant& variant, int n) {
+  set_threads(1);  // the peers are serial
+  const auto cloth = make_cloth(n);
+  const IntegratorEntry& entry = *find_integrator(variant.method);
+  Parameters options(entry.options);
+  for (const std::string& o : variant.options) {
+    const auto [name, value] = split_assignment(o);
+    options.set(name, value);
+  }
+  const auto integrator = entry.make(options);
+  if (auto why = integrator->not_applicable(*cloth)) {
+    state.SkipWithError(why->c_str());
+    return;
+  }
+  const bool adaptive = entry.info.adaptive;
+  const double h = step_size(n);
+  const Vec y0 = cloth->initial_state();
+  Vec y = y0;
+  integrator->init(*cloth, 0.0, y);
+  cloth->reset_counters();
+  StepStats stats;
+  long k = 0;
+  long calls = 0;
+  const long steps_before = internal_steps(*integrator);
+  Stopwatch w;
+  w.start();
+  for (auto _ : state) {
+    if (integrator->step(*cloth, static_cast<double>(k) * h, h, y, stats) != StepStatus::ok) {
+      state.SkipWithError(stats.message.c_str());
+      return;
+    }
+    ++k;
+    ++calls;
+    if (!adaptive && k == kRestart) {
+      state.PauseTiming();
+      y = y0;
+      k = 0;
+      integrator->init(*cloth, 0.0, y);
+      state.ResumeTiming();
+    }
+  }
+  const double seconds = w.seconds();
+  const auto per_call = [&](double total) { return total / static_cast<double>(calls); };
+  state.SetItemsProcessed(calls);
+  state.counters["n"] = n;
+  state.counters["h"] = h;
+  state.counters["springs"] = static_cast<double>(cloth->springs().size());
+  state.counters["force_evals_per_step"] = per_call(static_cast<double>(cloth->counters().rhs));
+  state.counters["jacobians_per_step"] = per_call(static_cast<double>(cloth->counters().jacobian));
+  state.counters["linear_iters_per_step"] = per_call(static_cast<double>(stats.linear_iterations));
+  if (adaptive) {
+    const double internal = static_cast<double>(internal_steps(*integrator) - steps_before);
+    state.counters["internal_steps_per_call"] = per_call(internal);
+    if (internal > 0) state.counters["us_per_internal_step"] = 1e6 * seconds / internal;
+  }
+}
+
+std::vector<Variant> variants() {
+  std::vector<Variant> list;
+  for (const IntegratorEntry& e : integrator_registry())
+    list.push_back({e.info.name, e.info.name, {}});
+  // CVODE BDF with its iterative solver beside the default (KLU above 200 unknowns).
+  list.push_back({"cvode-bdf-spgmr", "cvode-bdf", {"linear_solver=spgmr"}});
+  return list;
+}
+
+void register_all() {
+  for (const Variant& v : variants()) {
+    for (int n : kSizes) {
+      if (n > largest_size(v.label)) continue;
+      benchmark::RegisterBenchmark(("step/" + v.label + "/n:" + std::to_string(n)).c_str(),
+                                   [v, n](benchmark::State& s) { one_step(s, v, n); })
+          ->UseRealTime()
+          ->Unit(benchmark::kMicrosecond);
+    }
+  }
+}
+
+}  // namespace
+
+}  // namespace odestudy::bench
+
+int main(int argc, char** argv) {
+  odestudy::bench::register_all();
+  return odestudy::bench::run_benchmarks(argc, argv);
+}

@@ -1,0 +1,182 @@
+#include "bench/bench_support.hpp"
+
+#include "problems/cloth/parallel.hpp"
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+namespace odestudy::bench {
+
+std::unique_ptr<Cloth> make_cloth(int n, const std::vector<std::string>& settings) {
+  Parameters p(cloth_parameters());
+  p.set("n", std::to_string(n));
+  for (const std::string& s : settings) {
+    const auto [name, value] = split_assignment(s);
+    p.set(name, value);
+  }
+  return std::make_unique<Cloth>(p);
+}
+
+Vec stirred_state(const Cloth& cloth) {
+  Vec y = cloth.initial_state();
+  const Eigen::Index dofs = cloth.dofs();
+  const double s = cloth.spacing();
+  // Offsets of a tenth of the spacing, velocities of about 1 m/s, neither periodic in the grid.
+  for (Eigen::Index k = 0; k < dofs; ++k) {
+    const double phase = static_cast<double>(k);
+    y[k] += 0.1 * s * std::sin(1.7 * phase);
+    y[dofs + k] = std::cos(0.37 * phase);
+  }
+  return y;
+}
+
+int set_threads(int threads) {
+#ifdef _OPENMP
+  omp_set_num_threads(threads);
+#endif
+  set_kernel_threads(threads);
+  return kernel_threads();
+}
+
+int max_threads() {
+#ifdef _OPENMP
+  return omp_get_num_procs();
+#else
+  return 1;
+#endif
+}
+
+namespace {
+
+template <class F>
+double median_seconds(const F& run, int repetitions) {
+  std::vector<double> t;
+  for (int r = 0; r < repetitions; ++r) {
+    Stopwatch w;
+    w.start();
+    run();
+    t.push_back(w.seconds());
+  }
+  std::nth_element(t.begin(), t.begin() + repetitions / 2, t.end());
+  return t[static_cast<std::size_t>(repetitions / 2)];
+}
+
+// a = b + s c over arrays far larger than the caches (3 x 64 MB): 24 bytes an element.
+double triad_bandwidth(int threads) {
+  const std::ptrdiff_t n = std::ptrdiff_t{1} << 23;
+  std::vector<double> a(static_cast<std::size_t>(n), 0.0), b(a.size(), 1.0), c(a.size(), 2.0);
+  const double s = 3.0;
+  set_threads(threads);
+  const auto triad = [&] {
+#pragma omp parallel for schedule(static)
+    for (std::ptrdiff_t i = 0; i < n; ++i)
+      a[static_cast<std::size_t>(i)] =
+          b[static_cast<std::size_t>(i)] + s * c[static_cast<std::size_t>(i)];
+    benchmark::DoNotOptimize(a.data());
+    benchmark::ClobberMemory();
+  };
+  triad();  // first touch
+  const double t = median_seconds(triad, 7);
+  return 24.0 * static_cast<double>(n) / t;
+}
+
+// a = a * b + c on an L1-resident array, repeated: independent chains, 2 flops an element.
+double multiply_add_throughput() {
+  constexpr int n = 512;
+  constexpr int rounds = 20000;
+  std::vector<double> a(n, 1.0);
+  const double b = 0.999999, c = 1e-7;
+  const double t = median_seconds(
+      [&] {
+        for (int r = 0; r < rounds; ++r) {
+          for (int i = 0; i < n; ++i) a[i] = a[i] * b + c;
+          benchmark::ClobberMemory();
+        }
+        benchmark::DoNotOptimize(a.data());
+      },
+      5);
+  return 2.0 * n * rounds / t;
+}
+
+// One operation an element on an L1-resident array, repeated; `op` is sqrt or division.
+template <class Op>
+double unit_throughput(const Op& op) {
+  constexpr int n = 512;
+  constexpr int rounds = 4000;
+  std::vector<double> a(n, 1.5), b(n, 0.0);
+  const double t = median_seconds(
+      [&] {
+        for (int r = 0; r < rounds; ++r) {
+          for (int i = 0; i < n; ++i) b[i] = op(a[i]);
+          benchmark::ClobberMemory();
+        }
+        benchmark::DoNotOptimize(b.data());
+      },
+      5);
+  return static_cast<double>(n) * rounds / t;
+}
+
+Machine measure_machine() {
+  Machine m;
+  m.bandwidth[1] = triad_bandwidth(1);
+  m.bandwidth[2] = max_threads() >= 2 ? triad_bandwidth(2) : m.bandwidth[1];
+  set_threads(1);
+  m.flops = multiply_add_throughput();
+  m.sqrts = unit_throughput([](double x) { return std::sqrt(x); });
+  m.divides = unit_throughput([](double x) { return 1.0 / x; });
+  return m;
+}
+
+}  // namespace
+
+const Machine& machine() {
+  static const Machine m = measure_machine();
+  return m;
+}
+
+double floor_seconds(const KernelCost& cost, int threads) {
+  const Machine& m = machine();
+  const int t = std::clamp(threads, 1, 2);
+  const double memory = cost.bytes / m.bandwidth[t];
+  const double arithmetic =
+      std::max(cost.flops / m.flops, cost.sqrts / m.sqrts + cost.divides / m.divides) / t;
+  return std::max(memory, arithmetic);
+}
+
+void report_kernel(benchmark::State& state, const KernelCost& cost, double springs, int threads,
+                   double seconds) {
+  using benchmark::Counter;
+  const double calls = static_cast<double>(state.iterations());
+  state.SetItemsProcessed(static_cast<std::int64_t>(calls * springs));
+  state.counters["springs"] = springs;
+  state.counters["threads"] = threads;
+  state.counters["ns_per_spring"] = 1e9 * seconds / (calls * springs);
+  state.counters["bytes_per_spring"] = cost.bytes / springs;
+  state.counters["flops_per_spring"] = cost.flops / springs;
+  state.counters["sqrt_div_per_spring"] = (cost.sqrts + cost.divides) / springs;
+  const double floor = floor_seconds(cost, threads);
+  state.counters["floor_ns"] = 1e9 * floor;
+  state.counters["time_over_floor"] = seconds / calls / floor;
+}
+
+int run_benchmarks(int argc, char** argv) {
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  const Machine& m = machine();
+  benchmark::AddCustomContext("triad_bytes_per_s_1thread", std::to_string(m.bandwidth[1]));
+  benchmark::AddCustomContext("triad_bytes_per_s_2threads", std::to_string(m.bandwidth[2]));
+  benchmark::AddCustomContext("multiply_add_flops_per_s", std::to_string(m.flops));
+  benchmark::AddCustomContext("sqrt_per_s", std::to_string(m.sqrts));
+  benchmark::AddCustomContext("divide_per_s", std::to_string(m.divides));
+  benchmark::AddCustomContext("omp_procs", std::to_string(max_threads()));
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}
+
+}  // namespace odestudy::bench

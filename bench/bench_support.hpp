@@ -1,0 +1,75 @@
+// What the benchmark binaries share: the cloth at a given size in a stretched, moving state,
+// the thread count, and the machine's own ceilings measured by the running binary (memory
+// bandwidth by a STREAM triad, arithmetic by independent multiply-add chains, square roots
+// and divisions by independent loops), from which each kernel's roofline floor is computed.
+#pragma once
+
+#include <benchmark/benchmark.h>
+
+#include <chrono>
+#include <memory>
+#include <string>
+
+#include "problems/cloth/cloth.hpp"
+
+namespace odestudy::bench {
+
+// The benchmarked sizes (particles per side).
+inline constexpr int kSizes[] = {16, 32, 64, 128, 256};
+
+// The default cloth with n x n particles and the given extra settings ("name=value").
+std::unique_ptr<Cloth> make_cloth(int n, const std::vector<std::string>& settings = {});
+
+// y = [x; v] with every particle moved off its rest position and moving, deterministically,
+// so that springs are stretched or compressed and dampers act (the rest state is special).
+Vec stirred_state(const Cloth& cloth);
+
+// The OpenMP thread count for the kernels that follow (1 without OpenMP); returns what is set.
+int set_threads(int threads);
+int max_threads();
+
+// Ceilings of this machine, measured once per process (median of several runs) on first use.
+struct Machine {
+  double bandwidth[3] = {0, 0, 0};  // triad bytes/s (STREAM count, 24 B/element) by threads 1, 2
+  double flops = 0.0;    // double multiply-add throughput per core [flop/s], this build's flags
+  double sqrts = 0.0;    // square roots per second per core
+  double divides = 0.0;  // divisions per second per core
+};
+const Machine& machine();
+
+// What one kernel call moves and computes, counted from its code (see each kernel).
+struct KernelCost {
+  double bytes = 0.0;  // compulsory memory traffic, STREAM convention (no write-allocate)
+  double flops = 0.0;  // additions, subtractions and multiplications
+  double sqrts = 0.0;
+  double divides = 0.0;
+};
+
+// The floor of a call: the larger of its traffic over the bandwidth and its arithmetic over
+// the throughputs (the divider does square roots and divisions, the adders and multipliers the
+// rest), on `threads` cores.
+double floor_seconds(const KernelCost& cost, int threads);
+
+// Sets the counters every kernel benchmark reports: springs/s (items), ns per spring, bytes,
+// flops, square roots and divisions per spring, the floor per call and time / floor.
+void report_kernel(benchmark::State& state, const KernelCost& cost, double springs, int threads,
+                   double seconds);
+
+// Wall time of the timed loop, for counters derived from it (Google Benchmark's own time is
+// not visible to the benchmark body).
+class Stopwatch {
+ public:
+  void start() { begin_ = std::chrono::steady_clock::now(); }
+  double seconds() const {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - begin_).count();
+  }
+
+ private:
+  std::chrono::steady_clock::time_point begin_;
+};
+
+// Prints the machine ceilings into the benchmark context (so they land in the JSON output)
+// and runs the registered benchmarks; the main() of every binary.
+int run_benchmarks(int argc, char** argv);
+
+}  // namespace odestudy::bench

@@ -1,0 +1,56 @@
+#!/usr/bin/env bash
+# Builds build/release (scripts/build.sh), runs the benchmark binaries with JSON output into
+# reports/data/, and renders reports/performance.md with its figures. About 10 minutes on 2 cores.
+#   scripts/bench.sh [--quick]     --quick: one repetition, short runs (a check, not a result)
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+reps=3
+min_time=0.2
+if [[ "${1:-}" == "--quick" ]]; then reps=1; min_time=0.02; fi
+
+# ODESTUDY_BENCH_BIN=DIR uses already built binaries in DIR instead of building build/release.
+if [[ -n "${ODESTUDY_BENCH_BIN:-}" ]]; then
+  bin="$ODESTUDY_BENCH_BIN"
+else
+  "$root/scripts/build.sh"
+  bin="$root/build/release/bench"
+fi
+data="$root/reports/data"
+mkdir -p "$data" "$root/reports/figures"
+
+# The machine, written beside the results: model, cores, the cores this run may use, the load.
+machine_tmp="$(mktemp "$data/.bench_machine.XXXXXX")"
+{
+  echo "{"
+  echo "  \"model\": \"$(lscpu | sed -n 's/^Model name:[[:space:]]*//p' | head -1)\","
+  echo "  \"cpus\": $(nproc),"
+  echo "  \"affinity\": \"$(taskset -pc $$ | sed 's/.*: //')\","
+  echo "  \"started_on_cpu\": $(ps -o psr= -p $$ | tr -d ' '),"
+  echo "  \"load_before\": \"$(cut -d' ' -f1-3 /proc/loadavg)\","
+  echo "  \"date\": \"$(date -u +%Y-%m-%dT%H:%M:%SZ)\""
+  echo "}"
+} >"$machine_tmp"
+
+run() {  # run NAME ARGS...: bin/NAME -> data/NAME.json (complete or absent)
+  local name="$1"
+  shift
+  local tmp
+  tmp="$(mktemp "$data/.$name.XXXXXX")"
+  echo "== $name" >&2
+  "$bin/$name" --benchmark_format=console --benchmark_out_format=json --benchmark_out="$tmp" \
+    --benchmark_repetitions="$reps" --benchmark_report_aggregates_only=true \
+    --benchmark_enable_random_interleaving=false "$@" >&2
+  mv "$tmp" "$data/$name.json"
+}
+
+run bench_kernels --benchmark_min_time="$min_time"
+run bench_steps --benchmark_min_time="$(python3 -c "print($min_time / 2)")"
+if [[ -x "$bin/bench_work_precision" ]]; then
+  tmp="$(mktemp "$data/.bench_work_precision.XXXXXX")"
+  "$bin/bench_work_precision" --out "$tmp" && mv "$tmp" "$data/bench_work_precision.json"
+fi
+sed -i "s/^}$/  ,\"load_after\": \"$(cut -d' ' -f1-3 /proc/loadavg)\"\n}/" "$machine_tmp"
+mv "$machine_tmp" "$data/bench_machine.json"
+
+/usr/bin/python3 "$root/reports/plot_performance.py" "$root/reports"
+echo "wrote $root/reports/performance.md" >&2
