@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
-# Set-up, configure, build, then run the main job: the convergence-order audit of every
-# integrator on every problem. Extra arguments go to `odestudy convergence`.
+# Set-up, configure, build, then run the main job: `odestudy report`, which runs every study
+# (convergence orders, stability, energy, cloth) and writes reports/ (pages, figures, data).
+# Extra arguments go to `odestudy report` (e.g. --quick, --out DIR).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 "$root/scripts/build.sh"
-exec "$root/build/release/app/odestudy" convergence "$@"
+cd "$root"
+exec "$root/build/release/app/odestudy" report "$@"
