@@ -81,33 +81,39 @@ CgResult preconditioned_cg(const ApplyA& apply_A, CRef inverse_diagonal, CRef b,
     result.relative_residual = 0.0;
     return result;
   }
-  const double threshold = tol * tol * b_norm2;
-  w.r = b;                                   // r = b - A x, x = 0
+  // Iterate on the system scaled to |b| = 1 (CG is linear in b): a state that has decayed to
+  // 1e-156 must not underflow p^T A p to zero and look indefinite.
+  const double b_norm = std::sqrt(b_norm2);
+  const double threshold = tol * tol;
+  w.r = b / b_norm;                          // r = b - A x, x = 0
   w.z = inverse_diagonal.cwiseProduct(w.r);  // z = P^-1 r
   w.p = w.z;                                 // first search direction
   double rz = w.r.dot(w.z);
+  auto finish = [&](CgResult::Outcome outcome) {
+    x *= b_norm;
+    result.outcome = outcome;
+    return result;
+  };
   while (result.iterations < max_iterations) {
     apply_A(w.p, w.Ap);  // Ap = A p, the bottleneck
     ++result.iterations;
     const double pAp = w.p.dot(w.Ap);
     if (!(pAp > 0.0)) {  // A p has no positive curvature along p
-      result.outcome = CgResult::Outcome::not_positive_definite;
       result.curvature = pAp;
-      return result;
+      return finish(CgResult::Outcome::not_positive_definite);
     }
     const double alpha = rz / pAp;  // step length along p
     x += alpha * w.p;
     w.r -= alpha * w.Ap;
     const double r_norm2 = w.r.squaredNorm();
-    result.relative_residual = std::sqrt(r_norm2 / b_norm2);
-    if (r_norm2 < threshold) return result;
+    result.relative_residual = std::sqrt(r_norm2);
+    if (r_norm2 < threshold) return finish(CgResult::Outcome::converged);
     w.z = inverse_diagonal.cwiseProduct(w.r);
     const double rz_new = w.r.dot(w.z);
     w.p = w.z + (rz_new / rz) * w.p;  // p = z + beta p, beta = r+.z+ / r.z
     rz = rz_new;
   }
-  result.outcome = CgResult::Outcome::max_iterations;
-  return result;
+  return finish(CgResult::Outcome::max_iterations);
 }
 
 struct LinearSolveOptions {
