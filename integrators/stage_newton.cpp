@@ -25,6 +25,11 @@ void StageNewton::init(const Problem& p, Eigen::Index n) {
   identity_.resize(n, n);
   identity_.setIdentity();
   if (finite_differences_ || !p.has_jacobian()) fd_dense_.resize(n, n);
+  dense_ = n <= kDenseLimit;
+  if (dense_) {
+    dense_A_.resize(n, n);
+    dense_lu_ = Eigen::PartialPivLU<Eigen::MatrixXd>(n);
+  }
   analyzed_ = false;
   pattern_nnz_ = -1;
 }
@@ -54,20 +59,34 @@ StepStatus StageNewton::solve(const Problem& p, double t, double h, double theta
     p.rhs(ts, u_, fu_);
     g_ = z - y - h * fu_;  // G(z) = z - y - h f(ts, u)
     jacobian(p, ts, u_);
-    A_ = identity_ - (theta * h) * J_;  // dG/dz = I - theta h J
-    if (!analyzed_ || A_.nonZeros() != pattern_nnz_) {
-      lu_.analyzePattern(A_);
-      analyzed_ = true;
-      pattern_nnz_ = A_.nonZeros();
+    // dG/dz = I - theta h J; small systems take a dense LU (a sparse LU's bookkeeping costs
+    // far more than the arithmetic of a 12 x 12 matrix), larger ones a sparse LU.
+    if (dense_) {
+      dense_A_.setIdentity();
+      dense_A_ -= (theta * h) * J_;
+      dense_lu_.compute(dense_A_);
+      ++stats.linear_solves;
+      if (!(dense_lu_.matrixLU().diagonal().cwiseAbs().minCoeff() > 0.0)) {
+        stats.message = fmt::format("Newton iteration {}: I - {:g} h J is singular", it, theta);
+        return StepStatus::linear_solve_failed;
+      }
+      dz_ = dense_lu_.solve(-g_);
+    } else {
+      A_ = identity_ - (theta * h) * J_;
+      if (!analyzed_ || A_.nonZeros() != pattern_nnz_) {
+        lu_.analyzePattern(A_);
+        analyzed_ = true;
+        pattern_nnz_ = A_.nonZeros();
+      }
+      lu_.factorize(A_);
+      ++stats.linear_solves;
+      if (lu_.info() != Eigen::Success) {
+        stats.message = fmt::format("Newton iteration {}: sparse LU of I - {:g} h J failed ({})",
+                                    it, theta, lu_.lastErrorMessage());
+        return StepStatus::linear_solve_failed;
+      }
+      dz_ = lu_.solve(-g_);
     }
-    lu_.factorize(A_);
-    ++stats.linear_solves;
-    if (lu_.info() != Eigen::Success) {
-      stats.message = fmt::format("Newton iteration {}: sparse LU of I - {:g} h J failed ({})", it,
-                                  theta, lu_.lastErrorMessage());
-      return StepStatus::linear_solve_failed;
-    }
-    dz_ = lu_.solve(-g_);
     z += dz_;
     ++stats.newton_iterations;
     const double step = dz_.lpNorm<Eigen::Infinity>();

@@ -5,10 +5,12 @@
 // theta = 1 gives implicit Euler, theta = 1/2 the implicit midpoint rule. Each iteration
 // solves (I - theta h J(u)) dz = -G(z) with J = df/dy at the current stage value u (full
 // Newton: quadratic convergence), J analytic where the problem has one and forward
-// differences otherwise, and a sparse LU factorization (Eigen::SparseLU) whose symbolic
-// analysis is done once per sparsity pattern. Converged when |dz|_inf <= tol (1 + |z|_inf).
+// differences otherwise, and an LU factorization: dense (partial pivoting) up to 64 unknowns,
+// else sparse (Eigen::SparseLU) with its symbolic analysis done once per sparsity pattern.
+// Converged when |dz|_inf <= tol (1 + |z|_inf).
 #pragma once
 
+#include <Eigen/LU>
 #include <Eigen/SparseLU>
 
 #include "integrators/integrator.hpp"
@@ -32,6 +34,10 @@ class StageNewton {
   bool finite_differences_;
   SpMat J_, A_, identity_;
   Eigen::SparseLU<SpMat> lu_;
+  static constexpr Eigen::Index kDenseLimit = 64;  // dense LU up to this many unknowns
+  bool dense_ = false;
+  Eigen::MatrixXd dense_A_;
+  Eigen::PartialPivLU<Eigen::MatrixXd> dense_lu_;
   bool analyzed_ = false;
   Eigen::Index pattern_nnz_ = -1;
   Vec u_, fu_, g_, dz_, fd_u_, fd_f_;
