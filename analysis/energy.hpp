@@ -1,5 +1,11 @@
 // Energy drift and numerical damping, measured on long runs of the undamped problems.
 //
+// The runs of each (problem, method): a sweep at omega h = 0.2, 0.1, 0.05 (omega the fastest
+// mode at the initial state) over 100 fastest periods, and one long run at omega h = 0.5 over
+// 1e4 periods; problems of more than 100 unknowns (the cloth, whose fastest period is ~3 ms)
+// run over 1/4 and all of their default end time instead. --quick: 20 and 100 periods, 1/40
+// and 1/10 of the end time.
+//
 // Energy error. e_k = (E(y_k) - E0) / S with S = |E0|, or the peak kinetic energy of the run
 // when E0 = 0 (the cloth starts flat, at rest and unstressed: E0 = 0). Reported: max_k |e_k|,
 // the secular drift rate (least-squares slope of e against t) and the behaviour, from the
@@ -118,9 +124,8 @@ struct EnergyCase {
 std::optional<EnergyCase> energy_case(std::string_view problem);
 
 struct EnergyOptions {
-  std::optional<double> dt;     // one step size for every row (default: a sweep in omega h)
-  std::optional<double> t_end;  // default: 1e4 fastest periods (problems <= 100 unknowns),
-                                // else the problem's default end time
+  std::optional<double> dt;     // one step size for every row, instead of the sweep
+  std::optional<double> t_end;  // one end time for every row (see the header comment)
   bool quick = false;
   std::function<void(const std::string&)> progress;
 };

@@ -10,29 +10,14 @@
 #include <fstream>
 #include <string>
 
+#include "cli_run.hpp"
+
 namespace {
 
-struct Outcome {
-  int code = -1;
-  std::string out, err;
-};
+using Outcome = odestudy::testing::CliOutcome;
 
 Outcome run(const std::string& args) {
-  namespace fs = std::filesystem;
-  const fs::path err_file =
-      fs::temp_directory_path() / ("odestudy_cli_err_" + std::to_string(::getpid()));
-  const std::string cmd = std::string(ODESTUDY_CLI) + " " + args + " 2>" + err_file.string();
-  Outcome o;
-  FILE* pipe = ::popen(cmd.c_str(), "r");
-  std::array<char, 4096> buf{};
-  std::size_t n = 0;
-  while ((n = std::fread(buf.data(), 1, buf.size(), pipe)) > 0) o.out.append(buf.data(), n);
-  const int status = ::pclose(pipe);
-  o.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  std::ifstream in(err_file);
-  o.err.assign(std::istreambuf_iterator<char>(in), {});
-  fs::remove(err_file);
-  return o;
+  return odestudy::testing::run_cli(args);
 }
 
 int lines(const std::string& s) {

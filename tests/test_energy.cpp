@@ -7,6 +7,7 @@
 #include <cmath>
 #include <map>
 #include <numbers>
+#include <set>
 
 #include "analysis/energy.hpp"
 #include "cli_run.hpp"
@@ -158,8 +159,8 @@ TEST(EnergyCli, JsonRowsAndBadInput) {
   }
 }
 
-// The long runs of the issue: 1e4 periods of the spring's fastest mode.
-TEST(EnergySlow, TenThousandPeriodsStayBounded) {
+// The long runs of the issue: 1e4 periods of the spring's fastest mode (0.1 s).
+TEST(EnergyLong, TenThousandPeriodsStayBounded) {
   auto spring = make_problem("damped-spring", {"kd=0"});
   const double period = 2 * kPi / std::sqrt(20.0);
   for (const char* name : {"verlet", "velocity-verlet", "symplectic-euler"}) {
@@ -168,6 +169,23 @@ TEST(EnergySlow, TenThousandPeriodsStayBounded) {
     EXPECT_EQ(run.behaviour, Behaviour::bounded) << name;
     EXPECT_LT(std::abs(run.drift_rate) * 1e4 * period, 1e-3) << name;
   }
+}
+
+// Every problem with an energy and every integrator, as the report script runs it.
+TEST(EnergyCliSlow, QuickJsonOfEverything) {
+  const auto o = testing::run_cli("energy --quick --json");
+  ASSERT_EQ(o.code, 0) << o.err;
+  const auto j = nlohmann::json::parse(o.out);
+  std::set<std::string> problems;
+  for (const auto& r : j["rows"]) {
+    problems.insert(r["problem"].get<std::string>());
+    if (r["status"] == "ok") {
+      EXPECT_FALSE(r["max_relative_error"].is_null()) << r["problem"] << " " << r["integrator"];
+      EXPECT_FALSE(r["series"].empty()) << r["problem"] << " " << r["integrator"];
+    }
+  }
+  EXPECT_TRUE(problems.count("cloth") && problems.count("damped-spring"));
+  EXPECT_FALSE(j["constraints"]["rows"].empty());
 }
 
 }  // namespace

@@ -256,24 +256,35 @@ TEST(StepLimit, ClothRowsBesideThePrediction) {
   }
 }
 
-TEST(StabilityCli, JsonHasEveryRowWithTheoryBesideMeasurement) {
-  const auto o = testing::run_cli("stability --quick --json");
+// The JSON of every test for a few methods (one of each kind); the Slow variant runs them all.
+void expect_stability_json(const std::string& args, std::size_t methods) {
+  const auto o = testing::run_cli("stability --quick --json " + args);
   ASSERT_EQ(o.code, 0) << o.err;
   const auto j = nlohmann::json::parse(o.out);
-  ASSERT_GT(j["rows"].size(), 100u);
-  std::set<std::string> tests;
+  std::set<std::string> tests, integrators;
   for (const auto& r : j["rows"]) {
     for (const char* key :
          {"test", "integrator", "quantity", "measured", "theory", "unconditional", "parameters"})
       ASSERT_TRUE(r.contains(key)) << key;
     tests.insert(r["test"].get<std::string>());
+    integrators.insert(r["integrator"].get<std::string>());
   }
   EXPECT_EQ(tests.size(), all_tests().size());
+  EXPECT_EQ(integrators.size(), methods);
   ASSERT_FALSE(j["regions"].empty());
   for (const auto& region : j["regions"]) {
     ASSERT_FALSE(region["boundary"].empty());
     EXPECT_EQ(region["boundary"][0].size(), 2u);
   }
+}
+
+TEST(StabilityCli, JsonHasEveryRowWithTheoryBesideMeasurement) {
+  expect_stability_json(
+      "--integrator rk4 --integrator verlet --integrator implicit-euler --integrator cvode-bdf", 4);
+}
+
+TEST(StabilityCliSlow, JsonOfEveryIntegrator) {
+  expect_stability_json("", integrator_names().size());
 }
 
 TEST(StabilityCli, BadTestIsExitTwoWithOneLine) {
