@@ -79,9 +79,9 @@ int run(const RunFlags& f) {
   if (!f.trajectory.empty()) {
     csv = std::make_unique<AtomicFile>("--trajectory", f.trajectory);
     csv->stream() << "t,"
-                  << fmt::format("{}", fmt::join(state_columns(*problem,
-                                                              problem->initial_state().size()),
-                                                 ","))
+                  << fmt::format(
+                         "{}",
+                         fmt::join(state_columns(*problem, problem->initial_state().size()), ","))
                   << (with_energy ? ",energy" : "") << "\n";
   }
   Observer write_row;
