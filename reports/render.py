@@ -19,6 +19,8 @@ try:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    matplotlib.rcParams["svg.hashsalt"] = "odestudy"  # reproducible SVG ids
+
     HAVE_MPL = True
 except ImportError:  # pragma: no cover - depends on the machine
     HAVE_MPL = False
@@ -66,7 +68,8 @@ class Report:
         for ext in ("png", "svg"):
             path = os.path.join(self.figures, f"{name}.{ext}")
             tmp = f"{path}.tmp.{os.getpid()}.{ext}"
-            fig.savefig(tmp, dpi=110, bbox_inches="tight", format=ext)
+            fig.savefig(tmp, dpi=110, bbox_inches="tight", format=ext,
+                        metadata={"Date": None} if ext == "svg" else None)
             os.replace(tmp, path)
         plt.close(fig)
         return f"![{name}](figures/{name}.png)\n"
@@ -422,17 +425,21 @@ def energy_page(rep):
                       [[o["problem"], o["integrator"], o["expected"], o["observed"], o["note"]]
                        for o in d["orders"]]) + "\n"
 
+    # The damping methods of the lecture, where theory gives a curve to compare with.
     damp = [r for r in d["rows"] if r.get("damping_ratio") is not None
-            and r.get("omega_h") is not None and r["integrator"].startswith(("implicit", "baraff"))]
+            and r.get("omega_h") is not None and r.get("damping_ratio_theory")
+            and r["integrator"] in ("implicit-euler", "implicit-euler-cg", "baraff-witkin")]
 
     def damping():
         fig, ax = plt.subplots(figsize=(7, 4.2))
         by = {}
         for r in damp:
             by.setdefault((r["problem"], r["integrator"]), []).append(r)
-        for (p, m), rs in by.items():
+        for k, ((p, m), rs) in enumerate(by.items()):
             rs.sort(key=lambda r: r["omega_h"])
-            line, = ax.loglog([r["omega_h"] for r in rs], [r["damping_ratio"] for r in rs], "o",
+            # Methods that agree with theory overlap: distinct open markers keep them visible.
+            line, = ax.loglog([r["omega_h"] for r in rs], [r["damping_ratio"] for r in rs],
+                              "os^v"[k % 4], ms=8 - k % 4, mfc="none",
                               label=f"{m} on {p} (measured)")
             th = [r.get("damping_ratio_theory") for r in rs]
             if all(v is not None and v > 0 for v in th):
