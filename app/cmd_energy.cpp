@@ -20,10 +20,6 @@ struct EnergyFlags {
   bool json = false, quick = false;
 };
 
-nlohmann::json number(const std::optional<double>& v) {
-  return v && std::isfinite(*v) ? nlohmann::json(*v) : nlohmann::json();
-}
-
 std::string text(const std::optional<double>& v, const char* format = "{:.3e}") {
   return v ? fmt::format(fmt::runtime(format), *v) : std::string("-");
 }
@@ -54,13 +50,13 @@ nlohmann::json row_json(const EnergyRow& r) {
       {"t_end", r.t_end},
       {"steps", r.steps},
       {"omega_h", r.omega_h},
-      {"max_relative_error", number(r.max_relative_error)},
-      {"drift_rate", number(r.drift_rate)},
+      {"max_relative_error", json_number(r.max_relative_error)},
+      {"drift_rate", json_number(r.drift_rate)},
       {"behaviour", r.behaviour ? nlohmann::json(behaviour_name(*r.behaviour)) : nlohmann::json()},
-      {"damping_ratio", number(r.damping_ratio)},
-      {"damping_ratio_theory", number(r.damping_ratio_theory)},
-      {"frequency_ratio", number(r.frequency_ratio)},
-      {"frequency_ratio_theory", number(r.frequency_ratio_theory)},
+      {"damping_ratio", json_number(r.damping_ratio)},
+      {"damping_ratio_theory", json_number(r.damping_ratio_theory)},
+      {"frequency_ratio", json_number(r.frequency_ratio)},
+      {"frequency_ratio_theory", json_number(r.frequency_ratio_theory)},
       {"normalization", r.normalization},
       {"series", r.series}};
 }
@@ -103,7 +99,7 @@ int energy(const EnergyFlags& f) {
     for (const auto& o : report.orders)
       out["orders"].push_back({{"problem", o.problem},
                                {"integrator", o.integrator},
-                               {"observed", number(o.observed)},
+                               {"observed", json_number(o.observed)},
                                {"expected", o.expected},
                                {"dts", o.dts},
                                {"note", o.note}});
@@ -112,8 +108,8 @@ int energy(const EnergyFlags& f) {
                                             {"dt", c.dt},
                                             {"t_end", c.t_end},
                                             {"status", c.status},
-                                            {"max_violation", number(c.max_violation)},
-                                            {"final_violation", number(c.final_violation)}});
+                                            {"max_violation", json_number(c.max_violation)},
+                                            {"final_violation", json_number(c.final_violation)}});
     std::cout << out.dump(2) << "\n";
     return 0;
   }

@@ -27,10 +27,6 @@ nlohmann::json vec_json(const Vec& v) {
   return a;
 }
 
-nlohmann::json optional_json(const std::optional<double>& v) {
-  return v && std::isfinite(*v) ? nlohmann::json(*v) : nlohmann::json();
-}
-
 // Column names of the state: positions particle-major first, then velocities.
 std::vector<std::string> state_columns(const Problem& p, Eigen::Index size) {
   std::vector<std::string> names;
@@ -121,20 +117,20 @@ int run(const RunFlags& f) {
                           : nlohmann::json()},
       {"initial_state", vec_json(s.initial_state)},
       {"final_state", vec_json(r.y_final)},
-      {"error", s.error_max ? nlohmann::json{{"final", optional_json(s.error_final)},
-                                             {"max", optional_json(s.error_max)},
+      {"error", s.error_max ? nlohmann::json{{"final", json_number(s.error_final)},
+                                             {"max", json_number(s.error_max)},
                                              {"norm", kErrorNormName},
                                              {"against", "exact"}}
                             : nlohmann::json()},
       {"energy", s.energy_initial
-                     ? nlohmann::json{{"initial", optional_json(s.energy_initial)},
-                                      {"final", optional_json(s.energy_final)},
-                                      {"max_relative_error", optional_json(s.energy_max_error)},
+                     ? nlohmann::json{{"initial", json_number(s.energy_initial)},
+                                      {"final", json_number(s.energy_final)},
+                                      {"max_relative_error", json_number(s.energy_max_error)},
                                       {"normalization", s.energy_relative ? "relative to |E0|"
                                                                           : "absolute (E0 = 0)"}}
                      : nlohmann::json()},
-      {"momentum_max_drift", optional_json(s.momentum_max_drift)},
-      {"max_penetration", optional_json(s.max_penetration)},
+      {"momentum_max_drift", json_number(s.momentum_max_drift)},
+      {"max_penetration", json_number(s.max_penetration)},
       {"constraint_violation_max", r.totals.constraint_iterations > 0
                                        ? nlohmann::json(r.totals.constraint_violation)
                                        : nlohmann::json()},

@@ -18,21 +18,17 @@ struct StabilityFlags {
   bool json = false, quick = false;
 };
 
-nlohmann::json number(const std::optional<double>& v) {
-  return v && std::isfinite(*v) ? nlohmann::json(*v) : nlohmann::json();
-}
-
 nlohmann::json row_json(const StabilityRow& r) {
   nlohmann::json parameters = nlohmann::json::object();
   for (const auto& [name, value] : r.parameters) parameters[name] = value;
   return {{"test", r.test},
           {"integrator", r.integrator},
           {"quantity", r.quantity},
-          {"measured", number(r.measured)},
-          {"theory", number(r.theory)},
+          {"measured", json_number(r.measured)},
+          {"theory", json_number(r.theory)},
           {"unconditional", r.unconditional},
           {"theory_unconditional", r.theory_unconditional},
-          {"ratio", number(r.ratio)},
+          {"ratio", json_number(r.ratio)},
           {"parameters", parameters},
           {"note", r.note}};
 }

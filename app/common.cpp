@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 
@@ -93,6 +94,10 @@ void AtomicFile::commit() {
     throw std::runtime_error(fmt::format("{}: writing '{}' failed", flag_, path_));
   }
   committed_ = true;
+}
+
+nlohmann::json json_number(const std::optional<double>& v) {
+  return v && std::isfinite(*v) ? nlohmann::json(*v) : nlohmann::json();
 }
 
 nlohmann::json parameters_json(const Parameters& p) {

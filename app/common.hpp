@@ -8,6 +8,7 @@
 
 #include <fstream>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -54,6 +55,9 @@ class AtomicFile {
 };
 
 nlohmann::json parameters_json(const Parameters& p);
+
+// A number for JSON output; null when absent or not finite (JSON has no NaN or infinity).
+nlohmann::json json_number(const std::optional<double>& v);
 
 // Subcommands: each registers its options on app and returns the action to run.
 using Action = std::function<int()>;
