@@ -1,6 +1,15 @@
-file(GLOB ODESTUDY_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-add_executable(odestudy ${ODESTUDY_APP_SOURCES})
-target_compile_options(odestudy PRIVATE ${ODESTUDY_WARNINGS})
-target_link_libraries(odestudy PRIVATE odestudy::core fmt::fmt nlohmann_json::nlohmann_json CLI11::CLI11)
+# The command line as a library (run_cli and the subcommands), linked by the odestudy
+# executable and by the fuzz target (fuzz/).
+file(GLOB ODESTUDY_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+list(REMOVE_ITEM ODESTUDY_CLI_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
+add_library(odestudy_cli STATIC ${ODESTUDY_CLI_SOURCES})
+target_compile_options(odestudy_cli PRIVATE ${ODESTUDY_WARNINGS})
+target_link_libraries(odestudy_cli
+  PUBLIC odestudy::core CLI11::CLI11
+  PRIVATE fmt::fmt nlohmann_json::nlohmann_json)
 # `odestudy report` renders with the plotting script of this source tree.
-target_compile_definitions(odestudy PRIVATE ODESTUDY_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_compile_definitions(odestudy_cli PRIVATE ODESTUDY_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_executable(odestudy main.cpp)
+target_compile_options(odestudy PRIVATE ${ODESTUDY_WARNINGS})
+target_link_libraries(odestudy PRIVATE odestudy_cli)

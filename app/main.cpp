@@ -1,44 +1,6 @@
-// odestudy: the command line. One thin file per subcommand (cmd_*.cpp); this file wires them
-// and turns bad input into exit code 2 with one line on stderr.
-#include <fmt/format.h>
-
-#include <cstdio>
-
-#include "app/common.hpp"
+// odestudy: the command line (app/cli.cpp).
+#include "app/cli.hpp"
 
 int main(int argc, char** argv) {
-  using namespace odestudy::app;
-  CLI::App app{"odestudy: time integrators on mass-spring systems, measured"};
-  app.require_subcommand(1);
-  std::vector<std::pair<CLI::App*, Action>> commands;
-  auto add = [&](auto adder) {
-    const std::size_t before = app.get_subcommands({}).size();
-    Action action = adder(app);
-    commands.emplace_back(app.get_subcommands({})[before], std::move(action));
-  };
-  add(add_list);
-  add(add_run);
-  add(add_convergence);
-  add(add_stability);
-  add(add_energy);
-  add(add_report);
-  try {
-    app.parse(argc, argv);
-    for (auto& [sub, action] : commands)
-      if (sub->parsed()) return action();
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::CallForAllHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::ParseError& e) {
-    std::fprintf(stderr, "odestudy: error: %s (see --help)\n", e.what());
-    return 2;
-  } catch (const UsageError& e) {
-    std::fprintf(stderr, "odestudy: error: %s\n", e.what());
-    return 2;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "odestudy: failed: %s\n", e.what());
-    return 1;
-  }
-  return 2;
+  return odestudy::app::run_cli(argc, argv);
 }
