@@ -13,10 +13,12 @@ namespace odestudy::app {
 
 namespace {
 
+// The largest --max-steps (and --every); the default cap of a run is kDefaultMaxSteps.
 constexpr long kMaxSteps = 1'000'000'000;
+constexpr long kDefaultMaxSteps = 100'000'000;
 
 struct RunFlags {
-  std::string problem, integrator, dt, steps, t_end, rtol, atol, trajectory, every = "1";
+  std::string problem, integrator, dt, steps, t_end, rtol, atol, trajectory, every = "1", max_steps;
   std::vector<std::string> sets, opts;
   bool json = false;
 };
@@ -57,11 +59,24 @@ int run(const RunFlags& f) {
                    ? problem->default_t_end()
                    : parse_flag("--t-end", f.t_end, ParameterSpec::positive("t-end", 1, ""));
   if (f.dt.empty() == f.steps.empty()) throw UsageError("give exactly one of --dt and --steps");
+  const long max_steps =
+      f.max_steps.empty()
+          ? kDefaultMaxSteps
+          : static_cast<long>(parse_flag(
+                "--max-steps", f.max_steps,
+                ParameterSpec::integer("max-steps", kDefaultMaxSteps, 1, kMaxSteps, "")));
   if (!f.steps.empty()) {
     spec.steps = static_cast<long>(
         parse_flag("--steps", f.steps, ParameterSpec::integer("steps", 1, 1, kMaxSteps, "")));
+    if (spec.steps > max_steps)
+      throw UsageError(
+          fmt::format("--steps: {} steps exceed --max-steps {}", spec.steps, max_steps));
   } else {
     const double h = parse_flag("--dt", f.dt, ParameterSpec::positive("dt", 1, ""));
+    const double ratio = (spec.t_end - spec.t0) / h;
+    if (std::isfinite(ratio) && ratio > static_cast<double>(max_steps) + 0.5)
+      throw UsageError(
+          fmt::format("--dt: (t_end - t0)/h = {:g} steps exceed --max-steps {}", ratio, max_steps));
     StepCount n = steps_for(spec.t0, spec.t_end, h, kMaxSteps);
     if (!n.error.empty())
       throw UsageError(fmt::format("--dt: invalid value '{}': {}", f.dt, n.error));
@@ -177,6 +192,9 @@ Action add_run(CLI::App& app) {
   cmd->add_option("--integrator", f->integrator, "Integrator name")->required();
   cmd->add_option("--dt", f->dt, "Step size h; (t_end - t0)/h must be an integer");
   cmd->add_option("--steps", f->steps, "Number of steps (instead of --dt)");
+  cmd->add_option("--max-steps", f->max_steps,
+                  fmt::format("Reject a run of more steps than this (default {}, at most {})",
+                              kDefaultMaxSteps, kMaxSteps));
   cmd->add_option("--t-end", f->t_end, "End time (default: the problem's)");
   cmd->add_option("--set", f->sets, "Problem parameter name=value (repeatable)");
   cmd->add_option("--opt", f->opts, "Integrator option name=value (repeatable)");
