@@ -164,12 +164,7 @@ class LinearField final : public Problem {
     dydt[1] = z_.imag() * y[0] + z_.real() * y[1];
   }
   void eval_jacobian(double /*t*/, CRef /*y*/, SpMat& J) const override {
-    J.resize(2, 2);
-    J.setZero();
-    J.insert(0, 0) = z_.real();
-    J.insert(0, 1) = -z_.imag();
-    J.insert(1, 0) = z_.imag();
-    J.insert(1, 1) = z_.real();
+    assign_dense(J, (Eigen::Matrix2d() << z_.real(), -z_.imag(), z_.imag(), z_.real()).finished());
   }
 
  private:

@@ -16,9 +16,7 @@ void ExponentialDecay::eval_rhs(double /*t*/, CRef y, VRef dydt) const {
 }
 
 void ExponentialDecay::eval_jacobian(double /*t*/, CRef /*y*/, SpMat& J) const {
-  J.resize(1, 1);
-  J.setZero();
-  J.insert(0, 0) = -k_;
+  assign_dense(J, Eigen::Matrix<double, 1, 1>::Constant(-k_));
 }
 
 std::optional<Vec> ExponentialDecay::exact(double t) const {

@@ -24,6 +24,24 @@ using SpMat = Eigen::SparseMatrix<double>;
 using CRef = Eigen::Ref<const Vec>;
 using VRef = Eigen::Ref<Vec>;
 
+// Writes the small dense matrix A into J with a full pattern. The first call (or a change of
+// size) builds the pattern; later calls only overwrite the values, so J's storage stays the
+// same (clearing a SparseMatrix and inserting again grows its buffer on every call, which
+// made long implicit runs cost quadratic time).
+inline void assign_dense(SpMat& J, const Eigen::Ref<const Eigen::MatrixXd>& A) {
+  const bool same_pattern =
+      J.rows() == A.rows() && J.cols() == A.cols() && J.isCompressed() && J.nonZeros() == A.size();
+  if (!same_pattern) {
+    J.resize(A.rows(), A.cols());
+    J.reserve(Eigen::VectorXi::Constant(A.cols(), static_cast<int>(A.rows())));
+    for (Eigen::Index j = 0; j < A.cols(); ++j)
+      for (Eigen::Index i = 0; i < A.rows(); ++i) J.insert(i, j) = 0.0;
+    J.makeCompressed();
+  }
+  // A compressed full pattern stores its values in column-major order, as A does.
+  Eigen::Map<Eigen::MatrixXd>(J.valuePtr(), A.rows(), A.cols()) = A;
+}
+
 // Evaluations a problem has performed since the last reset().
 struct EvalCounters {
   long rhs = 0;       // right-hand-side or force evaluations (one force = one rhs)
@@ -70,6 +88,13 @@ class Problem {
   // The deepest penetration of any particle into an obstacle (0 when none is inside), for
   // problems with obstacles.
   virtual std::optional<double> penetration(CRef /*y*/) const { return std::nullopt; }
+  // The depth beyond which a penetration means the contact was not resolved (the penalty
+  // force did not stop the particle in time), and what that depth is, in words.
+  struct PenetrationLimit {
+    double depth = 0.0;
+    std::string basis;  // e.g. "a tenth of the sphere radius 0.3 m"
+  };
+  virtual std::optional<PenetrationLimit> penetration_limit() const { return std::nullopt; }
   // The x'' view, when the problem has one (nullptr otherwise).
   virtual const MechanicalSystem* mechanical() const { return nullptr; }
 

@@ -23,10 +23,7 @@ void RotatingField::eval_rhs(double /*t*/, CRef y, VRef dydt) const {
 }
 
 void RotatingField::eval_jacobian(double /*t*/, CRef /*y*/, SpMat& J) const {
-  J.resize(2, 2);
-  J.setZero();
-  J.insert(0, 1) = -omega_;
-  J.insert(1, 0) = omega_;
+  assign_dense(J, (Eigen::Matrix2d() << 0.0, -omega_, omega_, 0.0).finished());
 }
 
 std::optional<Vec> RotatingField::exact(double t) const {
@@ -51,15 +48,8 @@ void RotatingField::eval_force(double /*t*/, CRef x, CRef /*v*/, VRef f) const {
 
 void RotatingField::eval_force_jacobians(double /*t*/, CRef /*x*/, CRef /*v*/, SpMat* K, SpMat* D,
                                          Stiffness /*kind*/) const {
-  if (K != nullptr) {
-    K->resize(1, 1);
-    K->setZero();
-    K->insert(0, 0) = -omega_ * omega_;
-  }
-  if (D != nullptr) {
-    D->resize(1, 1);
-    D->setZero();
-  }
+  if (K != nullptr) assign_dense(*K, Eigen::Matrix<double, 1, 1>::Constant(-omega_ * omega_));
+  if (D != nullptr) assign_dense(*D, Eigen::Matrix<double, 1, 1>::Zero());
 }
 
 const ProblemEntry& rotating_field_entry() {
