@@ -18,6 +18,7 @@ try:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import numpy as np
 
     matplotlib.rcParams["svg.hashsalt"] = "odestudy"  # reproducible SVG ids
 
@@ -82,6 +83,13 @@ class Report:
         return self.save(fig, name) if fig is not None else f"*Figure `{name}`: no data.*\n"
 
 
+def style(k):
+    """Line style k of a figure with many methods: colour, marker and dash all vary, so no two
+    of the first 70 lines look alike (ten colours alone repeat on the 11th method)."""
+    return {"color": f"C{k % 10}", "marker": "os^vD<>"[k % 7],
+            "ls": "-" if (k // 10) % 2 == 0 else "--"}
+
+
 def fmt(v, spec=".4g"):
     if v is None:
         return "-"
@@ -122,14 +130,14 @@ def convergence_page(rep):
 
         def draw(rows=rows, ref=ref):
             fig, ax = plt.subplots(figsize=(7.5, 5))
-            for r in rows:
+            for k, r in enumerate(rows):
                 pts = [p for p in r["points"] if p["status"] == "ok" and p["error_max"]]
                 if not pts:
                     continue
                 obs = r["observed_order_max"]
                 label = f"{r['integrator']} (p={fmt(obs, '.2f')}, expected {r['expected_order']})"
-                ax.loglog([p["dt"] for p in pts], [p["error_max"] for p in pts], "o-", ms=3,
-                          label=label)
+                ax.loglog([p["dt"] for p in pts], [p["error_max"] for p in pts], ms=3,
+                          label=label, **style(k))
             ax.axhline(max(ref["floor"], 1e-16), color="k", ls=":", label="reference floor")
             ax.set_xlabel("h")
             ax.set_ylabel("max error over samples (mixed norm)")
@@ -181,7 +189,6 @@ def stability_page(rep):
 
     # Regions measured from the code over the theoretical boundary.
     def regions():
-        import numpy as np
 
         fig, ax = plt.subplots(figsize=(7, 6))
         xs, ys = np.meshgrid(np.linspace(-6, 3, 500), np.linspace(-4.5, 4.5, 500))
@@ -227,8 +234,7 @@ def stability_page(rep):
                 c = rep.csv(f"decay_{m}_{kh}.csv")
                 if c:
                     ax.plot(c["t"], c["y0"], style, ms=3, label=m)
-            import numpy as np
-
+    
             t = np.linspace(0, 12 * float(kh), 200)
             ax.plot(t, np.exp(-t), "k:", label="exact")
             ax.set_title(f"k h = {kh}")
@@ -256,7 +262,6 @@ def stability_page(rep):
 
     # Rotating field phase portrait.
     def rotating():
-        import numpy as np
 
         fig, ax = plt.subplots(figsize=(6.5, 6.5))
         g = np.linspace(-2.2, 2.2, 17)
@@ -332,15 +337,19 @@ def stability_page(rep):
         by = {}
         for r in cl:
             by.setdefault(r["integrator"], []).append(r)
-        for m, rs in by.items():
+        for k, (m, rs) in enumerate(by.items()):
             rs.sort(key=lambda r: r["parameters"]["ks_structural"])
             ks = [r["parameters"]["ks_structural"] for r in rs]
             meas = [r["measured"] for r in rs]
             pred = [r["theory"] for r in rs]
             if any(v for v in meas):
-                line, = ax.loglog(ks, [v if v else float("nan") for v in meas], "o-", label=f"{m} measured")
-                ax.loglog(ks, [v if v else float("nan") for v in pred], "--", color=line.get_color(),
-                          label=f"{m} predicted")
+                # Measured: markers only (methods with one interval coincide); predicted: a line.
+                st = style(k)
+                ax.loglog(ks, [v if v else float("nan") for v in meas], ls="none", mfc="none",
+                          ms=8 - k % 4, marker=st["marker"], color=st["color"],
+                          label=f"{m} measured")
+                ax.loglog(ks, [v if v else float("nan") for v in pred], ls=":", lw=1,
+                          color=st["color"], label=f"{m} predicted")
         ax.set_xlabel("ks_structural [N/m]")
         ax.set_ylabel("largest stable h [s]")
         ax.set_title("cloth n = 10, undamped: h_max against stiffness")
@@ -375,6 +384,35 @@ def stability_page(rep):
 # ---------------------------------------------------------------- energy
 
 
+def peak_kinetic_energy(c):
+    """The largest kinetic energy of a trajectory, the normalization `odestudy energy` uses when
+    E0 = 0 (the cloth released at rest). The report's cloth runs keep the default total mass of
+    1 kg spread evenly over the n x n particles (pinned ones have v = 0)."""
+    particles = sum(1 for k in c if k.startswith("vx") and k[2:].isdigit())
+    m = 1.0 / particles
+    return max(0.5 * m * sum(c[f"v{a}{p}"][i] ** 2 for p in range(particles) for a in "xyz")
+               for i in range(len(c["t"])))
+
+
+def relative_energy_error(c):
+    e0 = c["energy"][0]
+    scale = abs(e0) if e0 != 0 else peak_kinetic_energy(c) or 1.0
+    return [abs(v - e0) / scale for v in c["energy"]]
+
+
+def energy_tenths(rep, prefix, problem, methods):
+    rows = []
+    for m in methods:
+        c = rep.csv(f"{prefix}_{m}.csv")
+        if not c or not c.get("energy"):
+            continue
+        err = relative_energy_error(c)
+        half = len(err) // 2
+        first, second = max(err[:half]), max(err[half:])
+        rows.append([problem, m, first, second, second / first if first > 0 else None])
+    return rows
+
+
 def energy_page(rep):
     d = rep.json("energy.json")
     text = GENERATED + "# Energy drift and numerical damping\n\n"
@@ -387,29 +425,41 @@ def energy_page(rep):
                 c = rep.csv(f"{prefix}_{m}.csv")
                 if not c or not c.get("energy"):
                     continue
-                e0 = c["energy"][0]
-                scale = abs(e0) if e0 != 0 else max(abs(v) for v in c["energy"]) or 1.0
-                err = [abs(v - e0) / scale for v in c["energy"]]
+                err = relative_energy_error(c)
                 ax.semilogy(c["t"], [max(v, 1e-17) for v in err], lw=1, label=m)
                 any_data = True
             ax.set_xlabel("t")
-            ax.set_ylabel("|E - E0| / |E0|")
+            ax.set_ylabel("|E - E0| / |E0|  (E0 = 0: / peak kinetic energy)")
             ax.set_title(title)
             ax.legend(fontsize=7)
             ax.set_ylim(1e-16, 1e3)
             return fig if any_data else None
         return draw
 
+    spring_methods = ["explicit-euler", "symplectic-euler", "verlet", "velocity-verlet", "rk4",
+                      "implicit-euler", "implicit-midpoint"]
+    cloth_methods = ["symplectic-euler", "velocity-verlet", "rk4", "implicit-euler-cg",
+                     "baraff-witkin"]
     text += ("The lecture: Euler adds energy until the system explodes; implicit Euler is "
-             "stable but damps. The figures show the relative energy error of each method on "
-             "the undamped spring (h = 0.05) and the undamped cloth (h = 5e-4).\n\n")
-    text += rep.figure("energy_spring", series(
-        "energy_spring", ["explicit-euler", "symplectic-euler", "verlet", "velocity-verlet", "rk4",
-                          "implicit-euler", "implicit-midpoint"],
-        "undamped spring, h = 0.05")) + "\n"
-    text += rep.figure("energy_cloth", series(
-        "energy_cloth", ["symplectic-euler", "velocity-verlet", "rk4", "implicit-euler-cg",
-                         "baraff-witkin"], "undamped cloth n = 10, h = 5e-4")) + "\n"
+             "stable but damps; the symplectic methods (symplectic Euler, Verlet) keep the "
+             "energy error bounded. The figures show the relative energy error of each method "
+             "on the undamped spring (h = 0.05) and the undamped cloth released at rest (h = "
+             "5e-4; E0 = 0, so the error is divided by the peak kinetic energy). Measured: the "
+             "largest error e in the first and in the second half of each run, and their "
+             "ratio:\n\n")
+    text += table(["problem", "integrator", "max error, first half", "max error, second half",
+                   "second / first"],
+                  energy_tenths(rep, "energy_spring", "spring", spring_methods)
+                  + energy_tenths(rep, "energy_cloth", "cloth", cloth_methods)) + "\n"
+    text += ("How to read it: a bounded error (the lecture's claim for the symplectic methods "
+             "and implicit midpoint) has a ratio near 1; explicit Euler's grows without bound; "
+             "implicit Euler's error approaches 1 (the energy is damped away); RK4 is not "
+             "symplectic, so its small error drifts. The table below judges boundedness with a "
+             "stated criterion over longer runs.\n\n")
+    text += rep.figure("energy_spring", series("energy_spring", spring_methods,
+                                               "undamped spring, h = 0.05")) + "\n"
+    text += rep.figure("energy_cloth", series("energy_cloth", cloth_methods,
+                                              "undamped cloth n = 10, h = 5e-4")) + "\n"
     if d is None:
         return text + "No table: the energy part failed.\n"
     text += "## Drift and boundedness\n\n" + "Criteria: " + "; ".join(
@@ -461,6 +511,22 @@ def energy_page(rep):
 # ---------------------------------------------------------------- cloth
 
 
+def run_outcome(run):
+    """One sentence on how a run of `odestudy run --json` ended."""
+    if run["status"] == "diverged" and run.get("diverged_at"):
+        at = run["diverged_at"]
+        out = f"diverged at step {at['step']} of {run['steps']} (t = {fmt(at.get('t'), '.3g')})"
+    elif run["status"] == "ok":
+        out = f"stable over all {run['steps']} steps to t = {fmt(run['t_end'])}"
+    else:
+        out = f"{run['status']}: {run.get('message', '')}"
+    if run.get("linear_iterations"):
+        out += f", {run['linear_iterations']} CG iterations"
+    if run.get("max_penetration") is not None:
+        out += f", deepest penetration of the sphere {fmt(run['max_penetration'] * 1e3, '.3g')} mm"
+    return out + "."
+
+
 def cloth_page(rep):
     text = GENERATED + "# Cloth\n\n"
     cases = [("hang_stable", "symplectic Euler, h = 5e-4 (stable)"),
@@ -472,8 +538,9 @@ def cloth_page(rep):
              ("fall_implicit-euler-cg", "falling on a sphere: implicit Euler + CG, h = 2e-3")]
     text += ("The notes' cloth: the default 10 x 10 grid with structural, shear and bend springs, hanging "
              "from two corners, and falling onto a sphere. Snapshots at a few times; an explicit "
-             "method past its stable step explodes, the implicit ones stay stable at a large step "
-             "(and visibly damp).\n\n")
+             "method past its stable step explodes, the implicit ones stay stable at h = 1e-2, five times the "
+             "step at which symplectic Euler diverges (at the price of numerical damping, measured on the "
+             "energy page). Each figure's outcome is the run's own status.\n\n")
     rows = []
     for name, label in cases:
         run = rep.json(f"cloth_{name}.json")
@@ -482,6 +549,11 @@ def cloth_page(rep):
         def draw(c=c, label=label, run=run):
             if not c:
                 return None
+            params = (run or {}).get("parameters", {})
+            sphere = None
+            if params.get("obstacle") == "sphere":
+                sphere = tuple(params[k] for k in ("sphere_x", "sphere_y", "sphere_z",
+                                                   "sphere_radius"))
             # Five snapshots: evenly spread, or the last five before a blow-up.
             count = len(c["t"])
             if run and run["status"] == "diverged":
@@ -498,8 +570,19 @@ def cloth_page(rep):
                 xs = [c[f"x{p}"][i] for p in range(n_particles)]
                 ys = [c[f"y{p}"][i] for p in range(n_particles)]
                 zs = [c[f"z{p}"][i] for p in range(n_particles)]
-                ax.scatter(xs, ys, zs, s=2)
-                ax.set_title(f"t = {t:.2f}", fontsize=8)
+                # The structural springs: particle (i, j) is index i + n j.
+                side = math.isqrt(n_particles)
+                for a in range(side):
+                    for line in (range(a * side, (a + 1) * side), range(a, n_particles, side)):
+                        ax.plot([xs[p] for p in line], [ys[p] for p in line],
+                                [zs[p] for p in line], lw=0.5, color="C0")
+                ax.scatter(xs, ys, zs, s=2, color="C0")
+                if sphere:
+                    u, w = np.meshgrid(np.linspace(0, 2 * np.pi, 25), np.linspace(0, np.pi, 13))
+                    cx, cy, cz, r = sphere
+                    ax.plot_wireframe(cx + r * np.cos(u) * np.sin(w), cy + r * np.sin(u) * np.sin(w),
+                                      cz + r * np.cos(w), lw=0.3, color="0.6")
+                ax.set_title(f"t = {t:.3g}", fontsize=8)
                 ax.set_xlim(-0.2, 1.2)
                 ax.set_ylim(-0.2, 1.2)
                 ax.set_zlim(-1.2, 0.2)
@@ -509,6 +592,7 @@ def cloth_page(rep):
 
         text += f"## {label}\n\n" + rep.figure(f"cloth_{name}", draw) + "\n"
         if run:
+            text += "Measured: " + run_outcome(run) + "\n\n"
             rows.append([label, run["status"],
                          run["diverged_at"]["step"] if run.get("diverged_at") else None,
                          run["rhs_evals"], run["linear_iterations"], run.get("max_penetration")])

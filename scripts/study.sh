@@ -4,6 +4,7 @@
 # Extra arguments go to `odestudy report` (e.g. --quick, --out DIR).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-"$root/scripts/build.sh"
+# Only the command line is built here; scripts/test.sh builds the tests and benchmarks.
+"$root/scripts/build.sh" odestudy
 cd "$root"
 exec "$root/build/release/app/odestudy" report "$@"
