@@ -1,5 +1,7 @@
 #include "analysis/run_summary.hpp"
 
+#include <fmt/format.h>
+
 #include <cmath>
 
 #include "analysis/norms.hpp"
@@ -21,6 +23,10 @@ RunSummary run_with_summary(const Problem& p, Integrator& integrator, const RunS
   }
   if (p0) s.momentum_max_drift = 0.0;
   if (p.penetration(s.initial_state)) s.max_penetration = 0.0;
+  const auto limit = p.penetration_limit();
+  if (limit) s.penetration_limit = limit->depth;
+  long deepest_step = 0;
+  double deepest_t = spec.t0;
   if (has_exact) s.error_max = 0.0;
   const double scale = e0 && *e0 != 0.0 ? std::abs(*e0) : 1.0;
   s.result = integrate(p, integrator, spec, [&](long k, double t, const Vec& y) {
@@ -38,9 +44,26 @@ RunSummary run_with_summary(const Problem& p, Integrator& integrator, const RunS
       s.momentum_max_drift =
           std::max(*s.momentum_max_drift, (*p.momentum(y) - *p0).lpNorm<Eigen::Infinity>());
     }
-    if (s.max_penetration) s.max_penetration = std::max(*s.max_penetration, *p.penetration(y));
+    if (s.max_penetration) {
+      const double depth = *p.penetration(y);
+      if (depth > *s.max_penetration) {
+        s.max_penetration = depth;
+        deepest_step = k;
+        deepest_t = t;
+      }
+    }
     if (extra) extra(k, t, y);
   });
+  if (limit && s.max_penetration && *s.max_penetration > limit->depth) {
+    s.deep_penetration = true;
+    // A diverged or failed run keeps its own message; its depths mean little anyway.
+    if (s.result.status == RunStatus::ok)
+      s.result.message = fmt::format(
+          "deep penetration: a particle sank {:.3g} m into the obstacle at step {} (t = {:g}), "
+          "more than {:.3g} m ({}); the contact is not resolved: use a smaller dt or a larger "
+          "k_contact",
+          *s.max_penetration, deepest_step, deepest_t, limit->depth, limit->basis);
+  }
   return s;
 }
 

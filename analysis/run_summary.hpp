@@ -1,5 +1,6 @@
 // One run with its observables: the error against the exact solution (final and max over all
-// steps), the energy error, and the momentum drift, where the problem defines them.
+// steps), the energy error, the momentum drift, and the deepest penetration into an obstacle
+// (with a warning past the problem's penetration limit), where the problem defines them.
 #pragma once
 
 #include <optional>
@@ -18,6 +19,11 @@ struct RunSummary {
   bool energy_relative = true;
   std::optional<double> momentum_max_drift;  // max_k |P_k - P_0|_inf
   std::optional<double> max_penetration;     // deepest penetration into an obstacle
+  // The problem's penetration limit, and whether the run went deeper: then the result's
+  // message (status still ok: the integration itself finished) says by how much, where and
+  // what to change.
+  std::optional<double> penetration_limit;
+  bool deep_penetration = false;
 };
 
 RunSummary run_with_summary(const Problem& p, Integrator& integrator, const RunSpec& spec,

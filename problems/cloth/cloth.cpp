@@ -84,6 +84,9 @@ std::vector<ParameterSpec> cloth_parameters() {
       ParameterSpec::non_negative("kd", 1.0, "damper coefficient of every spring [N s/m]"),
       ParameterSpec::choice("law", {"absolute", "strain"}, 0,
                             "spring law: ks (L - l0), or ks (L - l0) / l0"),
+      ParameterSpec::real("prestretch", 0.0, -0.9, 10.0, false,
+                          "every spring starts stretched by this fraction: rest length = "
+                          "initial length / (1 + prestretch); 0: unstressed, < 0: compressed"),
       ParameterSpec::non_negative("g", 9.81, "gravity along -z [m/s^2]"),
       ParameterSpec::choice("pinned", {"none", "corners", "edge"}, 1,
                             "fixed particles: none, (0, n-1) and (n-1, n-1), or the row j = n-1"),
@@ -113,14 +116,17 @@ Cloth::Cloth(const Parameters& p)
       kd_(p.real("kd")),
       anchor_ks_(p.real("anchor_ks")),
       k_contact_(p.real("k_contact")),
+      size_(p.real("size")),
       rest_(grid_positions(n_, spacing_)),
       pinned_(pinned_particles(n_, pin_mode(p.choice("pinned")))),
       obstacle_(make_obstacle(p, p.real("size"))) {
   const SpringLaw law = p.choice("law") == "strain" ? SpringLaw::strain : SpringLaw::absolute;
   const double ks[] = {p.real("ks_structural"), p.real("ks_shear"), p.real("ks_bend")};
+  const double stretch = 1.0 + p.real("prestretch");
   std::vector<DistanceLink> links;
   for (const GridLink& link : grid_links(n_)) {
-    const double l0 = (rest_.segment<3>(3 * link.j) - rest_.segment<3>(3 * link.i)).norm();
+    const double l0 =
+        (rest_.segment<3>(3 * link.j) - rest_.segment<3>(3 * link.i)).norm() / stretch;
     const Spring spring{ks[static_cast<int>(link.type)], kd_, l0, law};
     springs_.push_back({link.i, link.j, spring, link.type});
     if (link.type == SpringType::structural) links.push_back({link.i, link.j, l0});
@@ -322,6 +328,17 @@ std::optional<double> Cloth::penetration(CRef y) const {
   for (Eigen::Index p = 0; p < n_ * n_; ++p)
     if (obstacle_.penetrates(y.segment<3>(3 * p), pen)) deepest = std::max(deepest, pen.depth);
   return deepest;
+}
+
+std::optional<Problem::PenetrationLimit> Cloth::penetration_limit() const {
+  constexpr double fraction = 0.1;
+  if (obstacle_.shape() == Obstacle::Shape::sphere)
+    return PenetrationLimit{fraction * obstacle_.radius(),
+                            fmt::format("a tenth of the sphere radius {:g} m", obstacle_.radius())};
+  if (obstacle_.shape() == Obstacle::Shape::plane)
+    return PenetrationLimit{fraction * size_,
+                            fmt::format("a tenth of the cloth size {:g} m", size_)};
+  return std::nullopt;
 }
 
 const ProblemEntry& cloth_entry() {

@@ -8,7 +8,9 @@
 //                     + k_contact d n for particles inside the obstacle      contact (f_coll)
 //
 // Particle (i, j) has index p = i + n j and starts at rest at (i s, j s, 0), s = size/(n-1);
-// every spring's rest length is its initial length, so the cloth starts unstressed. The total
+// every spring's rest length is its initial length divided by 1 + prestretch, so the cloth
+// starts unstressed by default (prestretch = 0) and released under tension (> 0) or
+// compression (< 0) otherwise. The total
 // mass is spread evenly, m = mass / n^2. Pinned particles have inverse mass 0 (they are removed
 // from the dynamics, not given a huge mass). y = [x; v], particle-major, 3 n^2 DOFs each.
 //
@@ -77,6 +79,10 @@ class Cloth final : public MechanicalProblem {
   std::optional<double> energy(CRef y) const override;
   std::optional<Vec> momentum(CRef y) const override;
   std::optional<double> penetration(CRef y) const override;
+  // A tenth of the sphere's radius, or of the cloth's edge length for a plane (which has no
+  // length of its own): beyond it the penalty force has let a particle sink into the obstacle
+  // by a visible part of the geometry.
+  std::optional<PenetrationLimit> penetration_limit() const override;
 
   Eigen::Index dofs() const override { return rest_.size(); }
   const Vec& inverse_mass() const override { return inverse_mass_; }
@@ -133,6 +139,7 @@ class Cloth final : public MechanicalProblem {
   double kd_ = 0.0;
   double anchor_ks_ = 0.0;
   double k_contact_ = 0.0;
+  double size_ = 0.0;
   Vec rest_;
   Vec inverse_mass_;
   std::vector<ClothSpring> springs_;
