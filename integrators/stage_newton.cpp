@@ -97,8 +97,11 @@ StepStatus StageNewton::solve(const Problem& p, double t, double h, double theta
     }
     if (step <= tol_ * (1.0 + z.lpNorm<Eigen::Infinity>())) return StepStatus::ok;
   }
-  stats.message = fmt::format("Newton did not converge in {} iterations (last |dz| = {:.3e})",
-                              max_iterations_, stats.last_residual);
+  stats.message = fmt::format(
+      "Newton did not converge in {} iterations: the last update |dz|_inf = {:.3e} exceeds "
+      "newton_tol (1 + |z|_inf) = {:.3e}; the residual |G(z)|_inf before it was {:.3e}",
+      max_iterations_, stats.last_residual, tol_ * (1.0 + z.lpNorm<Eigen::Infinity>()),
+      g_.lpNorm<Eigen::Infinity>());
   return StepStatus::nonlinear_solve_failed;
 }
 
