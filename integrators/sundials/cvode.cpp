@@ -222,6 +222,9 @@ std::vector<ParameterSpec> cvode_options(CvodeMethod method) {
                               "1/(rtol |y_i| + atol) are those of the mixed-max norm"),
       ParameterSpec::integer("max_steps", 100000, 1, 1000000000000L,
                              "internal steps allowed per step() call (per output interval)"),
+      ParameterSpec::non_negative("min_step", 0.0,
+                                  "smallest internal step |h| (0: none); an error test that "
+                                  "fails at it ends the step with CV_ERR_FAILURE"),
       ParameterSpec::integer("max_order", bdf ? 5 : 12, 1, bdf ? 5 : 12, "maximum order"),
       ParameterSpec::choice("linear_solver", kLinearSolverChoices, 0,
                             "Newton linear solver; auto: dense up to 200 unknowns, beyond "
@@ -242,6 +245,7 @@ struct CvodeIntegrator::Impl {
   double rtol;
   double atol;
   long max_steps;
+  double min_step;
   int max_order;
   std::optional<CvodeLinearSolver> requested;  // nullopt: auto
   bool fixed_point;
@@ -339,6 +343,7 @@ CvodeIntegrator::CvodeIntegrator(CvodeMethod method, const Parameters& options)
   m.rtol = options.real("rtol");
   m.atol = options.real("atol");
   m.max_steps = options.integer("max_steps");
+  m.min_step = options.real("min_step");
   m.max_order = static_cast<int>(options.integer("max_order"));
   m.requested = parse_linear_solver(options.choice("linear_solver"));
   m.fixed_point =
@@ -390,6 +395,8 @@ void CvodeIntegrator::init(const Problem& p, double t0, const Vec& y0) {
   check_flag(Module::cvode, "CVodeSStolerances", CVodeSStolerances(mem, m.rtol, m.atol));
   check_flag(Module::cvode, "CVodeSetMaxNumSteps", CVodeSetMaxNumSteps(mem, m.max_steps));
   check_flag(Module::cvode, "CVodeSetMaxOrd", CVodeSetMaxOrd(mem, m.max_order));
+  if (m.min_step > 0.0)
+    check_flag(Module::cvode, "CVodeSetMinStep", CVodeSetMinStep(mem, m.min_step));
   if (m.method == CvodeMethod::bdf)
     check_flag(Module::cvode, "CVodeSetStabLimDet", CVodeSetStabLimDet(mem, SUNTRUE));
   m.attach_linear_solver(p, n);
