@@ -160,6 +160,18 @@ int convergence(const ConvergenceFlags& f) {
                order_text(r.observed_order), order_text(r.observed_order_max), verdict, r.reason);
   }
   fmt::print("\n{} rows, {} disagree with theory.\n", rows.size(), disagreements);
+  // The points a run did not finish: left out of the fits, listed so that the gap shows.
+  bool header = false;
+  for (const auto& r : rows)
+    for (const auto& pt : r.points) {
+      if (pt.status == RunStatus::ok) continue;
+      if (!header) fmt::print("\nRuns that did not finish (left out of the fits):\n");
+      header = true;
+      const std::string at =
+          r.axis == "rtol" ? fmt::format("rtol = {:g}", pt.rtol) : fmt::format("h = {:g}", pt.dt);
+      fmt::print("  {} on {}, {}: {}: {}\n", r.integrator, r.problem, at,
+                 run_status_name(pt.status), pt.note);
+    }
   return 0;
 }
 
