@@ -5,16 +5,26 @@
 //   /usr/bin/python3 reports/render.py DIR
 //
 // Every job writes to a temporary file that replaces the previous one only when the job
-// succeeds: a failed (or interrupted) job leaves the previous data of that part intact, and
-// the summary names it.
+// succeeds: a failed job leaves the previous data of that part intact, and the summary names
+// it.
+//
+// SIGINT or SIGTERM while the jobs run stops the running job, removes the staged files,
+// leaves the previous report as it was, says so in one line and exits with 128 + the signal
+// number (130 for SIGINT); the same command run again makes the whole report. A signal that
+// arrives once the jobs are done, while the new data are moved into place and the pages
+// rendered (a few seconds), waits for that to finish (the renderer ignores it too), so that a
+// report is never left half old and half new.
 #include <fcntl.h>
 #include <fmt/format.h>
+#include <signal.h>
 #include <sys/stat.h>
 #include <sys/utsname.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <ctime>
 #include <filesystem>
@@ -41,12 +51,73 @@ std::string self_path() {
   return ec ? std::string("odestudy") : p.string();
 }
 
+// The signal that interrupted the report (0: none), set by the handler.
+volatile std::sig_atomic_t g_interrupt = 0;
+// Whether an interrupt stops the running job (the jobs phase) or waits (committing, rendering).
+volatile std::sig_atomic_t g_deferred = 0;
+
+extern "C" void on_interrupt(int signo) {
+  if (g_interrupt == 0 && g_deferred != 0) {
+    static const char note[] =
+        "report: interrupt received while the new report is written; finishing it first\n";
+    [[maybe_unused]] const auto n = ::write(STDERR_FILENO, note, sizeof note - 1);
+  }
+  g_interrupt = signo;
+}
+
+// Catches SIGINT and SIGTERM for the lifetime of the object; restores the previous actions.
+class InterruptGuard {
+ public:
+  InterruptGuard() {
+    struct sigaction action {};
+    action.sa_handler = on_interrupt;
+    sigemptyset(&action.sa_mask);
+    ::sigaction(SIGINT, &action, &old_int_);
+    ::sigaction(SIGTERM, &action, &old_term_);
+  }
+  ~InterruptGuard() {
+    ::sigaction(SIGINT, &old_int_, nullptr);
+    ::sigaction(SIGTERM, &old_term_, nullptr);
+  }
+  InterruptGuard(const InterruptGuard&) = delete;
+  InterruptGuard& operator=(const InterruptGuard&) = delete;
+
+ private:
+  struct sigaction old_int_ {};
+  struct sigaction old_term_ {};
+};
+
+// Waits for the child. In the jobs phase an interrupt (which ends a blocking waitpid with
+// EINTR: the handler is installed without SA_RESTART) ends the child: SIGTERM, then SIGKILL
+// if it is still there after two seconds.
+int wait_child(pid_t pid) {
+  int status = 0;
+  auto stop_requested = [] { return g_interrupt != 0 && g_deferred == 0; };
+  while (!stop_requested()) {
+    const pid_t r = ::waitpid(pid, &status, 0);
+    if (r == pid) return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    if (r < 0 && errno != EINTR) return 127;
+  }
+  ::kill(pid, SIGTERM);  // a terminal's Ctrl-C has reached the job already; kill(1) has not
+  for (int tick = 0; ::waitpid(pid, &status, WNOHANG) == 0; ++tick) {
+    if (tick == 40) ::kill(pid, SIGKILL);  // 40 x 50 ms
+    const timespec pause{0, 50'000'000};
+    ::nanosleep(&pause, nullptr);
+  }
+  return 128 + g_interrupt;
+}
+
 // Runs `odestudy args...` with stdout into `out_path` (if any); returns the exit code.
 int run_child(const std::string& exe, const std::vector<std::string>& args,
               const std::string& out_path) {
   const pid_t pid = ::fork();
   if (pid < 0) return 127;
   if (pid == 0) {
+    // A job dies of an interrupt; once the jobs are done (g_deferred, as forked), the
+    // renderer ignores it and finishes the pages.
+    const auto action = g_deferred != 0 ? SIG_IGN : SIG_DFL;
+    ::signal(SIGINT, action);
+    ::signal(SIGTERM, action);
     if (!out_path.empty()) {
       const int fd = ::open(out_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
       if (fd < 0) ::_exit(126);
@@ -64,9 +135,7 @@ int run_child(const std::string& exe, const std::vector<std::string>& args,
     ::execv(exe.c_str(), argv.data());
     ::_exit(127);
   }
-  int status = 0;
-  ::waitpid(pid, &status, 0);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  return wait_child(pid);
 }
 
 std::string num(double v) {
@@ -229,7 +298,10 @@ int report(bool quick, const std::string& out) {
   const auto all = jobs(quick, stage);
   std::vector<std::string> failed;
   const auto start = std::chrono::steady_clock::now();
-  for (std::size_t i = 0; i < all.size(); ++i) {
+  const InterruptGuard guard;
+  g_interrupt = 0;
+  g_deferred = 0;
+  for (std::size_t i = 0; i < all.size() && g_interrupt == 0; ++i) {
     const Job& job = all[i];
     if (tty)
       fmt::print(stderr, "[report {}/{}] {}: {}\n", i + 1, all.size(), job.part,
@@ -242,6 +314,15 @@ int report(bool quick, const std::string& out) {
       continue;
     }
   }
+  if (g_interrupt != 0) {
+    fs::remove_all(stage, ec);
+    fmt::print(stderr,
+               "report: interrupted; the previous report in {} is unchanged; run the same "
+               "command again to finish it\n",
+               dir.string());
+    return 128 + g_interrupt;
+  }
+  g_deferred = 1;  // from here on the report is written to the end
   // Move every staged file that belongs to a part without failures into place.
   auto part_failed = [&](const std::string& part) {
     for (const auto& f : failed)
