@@ -1,5 +1,7 @@
 #include "bench/bench_support.hpp"
 
+#include "integrators/sundials/arkode.hpp"
+#include "integrators/sundials/cvode.hpp"
 #include "problems/cloth/parallel.hpp"
 
 #ifdef _OPENMP
@@ -162,6 +164,14 @@ void report_kernel(benchmark::State& state, const KernelCost& cost, double sprin
   const double floor = floor_seconds(cost, threads);
   state.counters["floor_ns"] = 1e9 * floor;
   state.counters["time_over_floor"] = seconds / calls / floor;
+}
+
+long adaptive_internal_steps(const Integrator& integrator) {
+  if (const auto* c = dynamic_cast<const CvodeIntegrator*>(&integrator))
+    return c->solver_counters().steps;
+  if (const auto* a = dynamic_cast<const ArkodeIntegrator*>(&integrator))
+    return a->solver_counters().steps;
+  return 0;
 }
 
 int run_benchmarks(int argc, char** argv) {

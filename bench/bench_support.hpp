@@ -10,6 +10,7 @@
 #include <memory>
 #include <string>
 
+#include "integrators/integrator.hpp"
 #include "problems/cloth/cloth.hpp"
 
 namespace odestudy::bench {
@@ -67,6 +68,10 @@ class Stopwatch {
  private:
   std::chrono::steady_clock::time_point begin_;
 };
+
+// Internal steps taken since init() by an adaptive SUNDIALS integrator (CVODE, ARKODE), from
+// its own counters; 0 for any other integrator.
+long adaptive_internal_steps(const Integrator& integrator);
 
 // Prints the machine ceilings into the benchmark context (so they land in the JSON output)
 // and runs the registered benchmarks; the main() of every binary.
