@@ -1,6 +1,10 @@
 #!/usr/bin/env bash
 # Installs the Debian packages odestudy needs, only those that are missing, and says which.
 # Idempotent: a second run installs nothing. Needs root (or sudo) only when something is missing.
+#   scripts/setup-deps.sh [--fuzz]   --fuzz: also clang 14 and its runtime libraries (libFuzzer,
+#                                    the sanitizers), for the fuzz target (scripts/fuzz.sh)
+# The sanitized build with g++ (preset asan) needs nothing more: g++ 12 brings libasan and
+# libubsan.
 set -euo pipefail
 
 packages=(
@@ -9,6 +13,12 @@ packages=(
   libcli11-dev nlohmann-json3-dev libfmt-dev libspectra-dev libboost-dev
   python3-matplotlib
 )
+for arg in "$@"; do
+  case "$arg" in
+    --fuzz) packages+=(clang-14 libclang-rt-14-dev) ;;
+    *) echo "setup-deps: unknown argument '$arg' (accepted: --fuzz)" >&2; exit 2 ;;
+  esac
+done
 
 missing=()
 for p in "${packages[@]}"; do
