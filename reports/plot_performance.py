@@ -1,7 +1,8 @@
 #!/usr/bin/python3
 """Renders reports/performance.md and reports/figures/performance_*.png from the Google
-Benchmark JSON files in reports/data/ (written by scripts/bench.sh). Every number is the median
-over the repetitions of one run; ratios compare medians of that same run.
+Benchmark JSON files in reports/data/ and the work-precision results of bench_work_precision
+(reports/data/bench_work_precision.json), all written by scripts/bench.sh. Every number is the
+median over the repetitions of one run; ratios compare medians of that same run.
 
 usage: plot_performance.py REPORTS_DIR
 """
@@ -53,6 +54,188 @@ def fmt(x, digits=3):
     if isinstance(x, str):
         return x
     return f"{x:.{digits}g}"
+
+
+GROUP_STYLE = {"ours": ("-", "o"), "cvode": ("--", "s"), "peer": (":", "^")}
+OFF_CHART = 3.0  # errors above this are drawn as gaps (runs that finished but are far off)
+GROUP_NAME = {"ours": "ours", "cvode": "CVODE", "peer": "peer"}
+
+
+def reach_text(r):
+    if r is None:
+        return "-"
+    return ("<= " if r.get("upper_bound") else "") + f"{r['seconds']:.3g} s"
+
+
+def best_text(b):
+    if not b:
+        return "not reached"
+    return f"{b['method']} {'<= ' if b['upper_bound'] else ''}{b['seconds']:.3g} s"
+
+
+def sweep_value(m, p):
+    return f"rtol {p['rtol']:g}" if m["adaptive"] else f"{int(p['steps'])} steps"
+
+
+def wp_figure(case, plt, path):
+    """Error at t_end against wall time and against force evaluations; gaps where a run failed,
+    diverged or fell below the reference floor."""
+    floor = case["reference"]["floor"]
+    fig, axes = plt.subplots(1, 2, figsize=(12, 5.2), sharey=True)
+    cmap = plt.get_cmap("tab20")
+    for i, m in enumerate(case["methods"]):  # the colour follows the method across figures
+        if not m["points"]:
+            continue
+        xs_t, xs_f, ys = [], [], []
+        for p in m["points"]:
+            good = (p["status"] == "ok" and p["error"] is not None
+                    and floor < p["error"] <= OFF_CHART)
+            xs_t.append(p["seconds"] if good else math.nan)
+            xs_f.append(max(p["rhs_evals"], 1) if good else math.nan)
+            ys.append(p["error"] if good else math.nan)
+        style, marker = GROUP_STYLE[m["group"]]
+        for ax, xs in ((axes[0], xs_t), (axes[1], xs_f)):
+            ax.loglog(xs, ys, style, marker=marker, ms=3.5, lw=1.2, color=cmap(i % 20),
+                      label=m["label"] if ax is axes[0] else None)
+    for ax in axes:
+        ax.axhline(floor, color="gray", lw=0.8)
+        ax.axhspan(floor / 100, floor, color="0.9", zorder=0)
+        ax.axhline(case["target_error"], color="k", lw=0.6, ls="-.")
+        ax.set_ylim(floor / 3, OFF_CHART)
+        ax.grid(True, which="major", lw=0.3)
+    axes[0].set_ylabel(f"error at t = {case['t_end']:g} (mixed-max)")
+    axes[0].set_xlabel("wall time of the run [s]")
+    axes[1].set_xlabel("force (right-hand side) evaluations")
+    axes[0].text(0.01, 0.02, f"shaded: below the reference floor {floor:.1e}",
+                 transform=axes[0].transAxes, fontsize=7)
+    fig.suptitle(f"Work-precision, {case['label']} ({case['unknowns']} unknowns, t_end = "
+                 f"{case['t_end']:g}): solid/circles ours, dashed/squares CVODE, dotted/triangles "
+                 f"peers; no marker = failed, diverged, error > {OFF_CHART:g} or below the floor",
+                 fontsize=9)
+    fig.legend(loc="center right", fontsize=7)
+    fig.tight_layout(rect=(0, 0, 0.83, 0.95))
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def work_precision(wp, md, plt, figures):
+    md.append("## Work-precision\n")
+    if wp is None:
+        md.append("Not measured: `reports/data/bench_work_precision.json` is missing "
+                  "(`scripts/bench.sh` writes it).\n")
+        return
+    timing, limits = wp["timing"], wp["limits"]
+    md.append(f"Rendered from `reports/data/bench_work_precision.json` (bench/bench_work_precision.cpp"
+              f"{', `--smoke`: a check, not a result' if wp['smoke'] else ''}; the whole run took "
+              f"{wp['seconds']:.0f} s). Error: {wp['error_norm']}, at the end time, against the "
+              "reference of each case. Fixed-step methods run over 1, 2, 4, ... steps, the "
+              "adaptive ones over rtol = atol = " +
+              ", ".join(f"{t:g}" for t in limits["tolerances"]) + ".\n")
+    md.append(f"Timing: {timing['note']}; {timing['threads']} thread. A sweep stops refining "
+              f"when its error is within {limits['floor_margin']:g} x the reference floor, after "
+              f"a run longer than {limits['run_cap_seconds']:g} s, or when the next point "
+              f"(predicted at twice the last run) would take the method over "
+              f"{limits['method_budget_seconds']:g} s; each method's stop reason is in its "
+              "table. Such a stop only removes runs slower than the cap, so it cannot change "
+              "which method is fastest at an error that some method reached faster.\n")
+    md.append(f"Figures: no marker where a run failed or diverged (listed in the tables), where "
+              f"its error is above {OFF_CHART:g} (finished, but far off: large steps of explicit "
+              "methods before they blow up), or below the reference floor (shaded; not "
+              "meaningful).\n")
+    md.append("The time (and the force evaluations) at a given error is interpolated log-log "
+              "between the two consecutive successful points of a sweep where the error first "
+              "falls to that level; `<=` marks an upper bound: the sweep's first point was "
+              "already below it. \"Ours\" are the hand-written methods (explicit, symplectic and "
+              "implicit families), \"CVODE\" its four configurations, the peers ARKODE and "
+              "Odeint.\n")
+    md.append("| case | unknowns | t_end | settings | reference | floor | reference time |")
+    md.append("| --- | --- | --- | --- | --- | --- | --- |")
+    for c in wp["cases"]:
+        r = c["reference"]
+        src = r["source"] + (f" rtol {r['rtol']:g}" if r["rtol"] else "")
+        md.append(f"| {c['label']} | {c['unknowns']} | {c['t_end']:g} | "
+                  f"{', '.join(c['settings']) or 'defaults'} | {src} ({r['floor_method']}) | "
+                  f"{r['floor']:.2g} | {r['seconds']:.1f} s |")
+    md.append("")
+
+    summary = []
+    for c in wp["cases"]:
+        c["target_error"] = wp["target_error"]
+        md.append(f"### {c['label']}\n")
+        if plt:
+            name = f"performance_wp_{c['label']}.png"
+            wp_figure(c, plt, os.path.join(figures, name))
+            md.append(f"![work-precision {c['label']}](figures/{name})\n")
+        md.append(f"| method | group | points ok / run | time at {c['target_error']:g} | "
+                  f"force evals at {c['target_error']:g} | gaps (failed or diverged) | "
+                  "sweep stopped |")
+        md.append("| --- | --- | --- | --- | --- | --- | --- |")
+        for m in c["methods"]:
+            ok = [p for p in m["points"] if p["status"] == "ok"]
+            gaps = [f"{p['status']} at {sweep_value(m, p)}" for p in m["points"]
+                    if p["status"] != "ok"]
+            if len(gaps) > 3:
+                gaps = gaps[:1] + [f"... ({len(gaps)} in all) ..."] + gaps[-1:]
+            at = m["at_error"].get(f"{c['target_error']:g}")
+            evals = ("<= " if at and at["upper_bound"] else "") + f"{at['rhs_evals']:.3g}" \
+                if at else "-"
+            md.append(f"| {m['label']} | {GROUP_NAME[m['group']]} | {len(ok)} / "
+                      f"{len(m['points'])} | {reach_text(at)} | {evals} | "
+                      f"{'; '.join(gaps) or '-'} | {m['stop']} |")
+        md.append("")
+        md.append("Fastest of each group at each error (levels within "
+                  f"{wp['limits']['floor_margin']:g} x the floor left out):\n")
+        md.append("| error | our fastest | CVODE's fastest | ours / CVODE | fastest peer |")
+        md.append("| --- | --- | --- | --- | --- |")
+        wins, ours_only, cvode_only = [], [], []
+        for row in c["comparison"]:
+            md.append(f"| {row['error']:g} | {best_text(row['ours'])} | {best_text(row['cvode'])} "
+                      f"| {fmt(row['ratio'])} | {best_text(row['peer'])} |")
+            if row["ratio"] is not None and row["ratio"] >= 1:
+                wins.append(row)
+            elif row["ours"] and not row["cvode"]:
+                ours_only.append(row)
+            elif row["cvode"] and not row["ours"]:
+                cvode_only.append(row)
+        md.append("")
+        fewer = []
+        for row in c["comparison"]:
+            key = f"{row['error']:g}"
+            def fewest(group):
+                vals = [(m["at_error"][key]["rhs_evals"], m["label"]) for m in c["methods"]
+                        if m["group"] == group and m["at_error"].get(key)]
+                return min(vals) if vals else None
+            o, v = fewest("ours"), fewest("cvode")
+            if o and v and v[0] < o[0]:
+                fewer.append(f"{key} ({v[1]} {v[0]:.3g} against {o[1]} {o[0]:.3g})")
+        if wins or cvode_only:
+            lines = [f"{r['error']:g} ({r['cvode']['method']}, {fmt(r['ratio'])} x)" for r in wins]
+            lines += [f"{r['error']:g} (only {r['cvode']['method']} reached it)" for r in cvode_only]
+            text = (f"**CVODE wins on {c['label']}** at error " + ", ".join(lines) + ".")
+        else:
+            text = f"CVODE is not faster than our fastest method at any measured error on {c['label']}."
+        if ours_only:
+            text += (" CVODE did not reach " + ", ".join(f"{r['error']:g}" for r in ours_only) +
+                     " within its sweep limits.")
+        if fewer:
+            text += (" In force evaluations CVODE needs fewer than any of ours at error " +
+                     ", ".join(fewer) + ": it is slower in time because each of its evaluations costs more (Newton "
+                     "linear algebra, the solver's own bookkeeping).")
+        md.append(text + "\n")
+        summary.append(text)
+        t = c.get("target")
+        if t:
+            if t["ratio"] is None:
+                md.append(f"Target at error {t['error']:g}: not measurable (our fastest: "
+                          f"{best_text(t['ours'])}, CVODE's: {best_text(t['cvode'])}).\n")
+            else:
+                md.append(f"Target at error {t['error']:g}: our fastest {best_text(t['ours'])} / "
+                          f"CVODE's fastest {best_text(t['cvode'])} = **{t['ratio']:.3g}** "
+                          f"(required <= {t['required']:g}: "
+                          f"{'met' if t['met'] else 'missed'}).\n")
+    md.append("### Where CVODE wins\n")
+    md.extend(f"- {line}" for line in summary)
+    md.append("")
 
 
 def main():
@@ -254,14 +437,18 @@ def main():
     for name in ("force", "product_assembled", "product_matrix_free", "cg_iterations"):
         target(f"2-thread speed-up, {name}, n = 256", speedup.get((name, 256)),
                lambda v: v >= 1.7, ">= 1.7")
+    wp = load(os.path.join(data, "bench_work_precision.json"))
+    for case in (wp or {}).get("cases", []):
+        t = case.get("target")
+        if t:
+            target(f"work-precision {case['label']}: our fastest / CVODE's fastest at error "
+                   f"{t['error']:g}", t.get("ratio"), lambda v: v <= t["required"],
+                   f"<= {t['required']:g}")
     md.append("")
     md.append("Force results on 2 threads are bitwise those of 1 thread (tests/test_parallel.cpp): "
               "the springs are coloured so that no two in a colour share a particle.\n")
 
-    wp = load(os.path.join(data, "bench_work_precision.json"))
-    md.append("## Work-precision\n")
-    if wp is None:
-        md.append("Not measured: `bench_work_precision` is not written yet (see bench/README.md).\n")
+    work_precision(wp, md, plt, figures)
 
     if not plt:
         md.append("matplotlib is missing, so the figures were not drawn: install it with "
