@@ -45,9 +45,19 @@ run() {  # run NAME ARGS...: bin/NAME -> data/NAME.json (complete or absent)
 
 run bench_kernels --benchmark_min_time="$min_time"
 run bench_steps --benchmark_min_time="$(python3 -c "print($min_time / 2)")"
+# Work-precision (a plain program, not a Google Benchmark registration loop): its own
+# repetitions (median of 3 after a warm-up); --quick runs its --smoke sweep instead.
 if [[ -x "$bin/bench_work_precision" ]]; then
   tmp="$(mktemp "$data/.bench_work_precision.XXXXXX")"
-  "$bin/bench_work_precision" --out "$tmp" && mv "$tmp" "$data/bench_work_precision.json"
+  echo "== bench_work_precision" >&2
+  wp_args=(--out "$tmp")
+  if [[ "$reps" == 1 ]]; then wp_args+=(--smoke); fi
+  if ! "$bin/bench_work_precision" "${wp_args[@]}" >&2; then
+    rm -f "$tmp"
+    echo "bench_work_precision failed" >&2
+    exit 1
+  fi
+  mv "$tmp" "$data/bench_work_precision.json"
 fi
 sed -i "s/^}$/  ,\"load_after\": \"$(cut -d' ' -f1-3 /proc/loadavg)\"\n}/" "$machine_tmp"
 mv "$machine_tmp" "$data/bench_machine.json"
