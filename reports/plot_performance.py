@@ -147,7 +147,8 @@ def work_precision(wp, md, plt, figures):
               "falls to that level; `<=` marks an upper bound: the sweep's first point was "
               "already below it. \"Ours\" are the hand-written methods (explicit, symplectic and "
               "implicit families), \"CVODE\" its four configurations, the peers ARKODE and "
-              "Odeint.\n")
+              "Odeint. Force evaluations are right-hand-side calls counted by the problem; "
+              "Jacobian (stiffness) evaluations are counted apart and written in the JSON.\n")
     md.append("| case | unknowns | t_end | settings | reference | floor | reference time |")
     md.append("| --- | --- | --- | --- | --- | --- | --- |")
     for c in wp["cases"]:
@@ -219,8 +220,8 @@ def work_precision(wp, md, plt, figures):
                      " within its sweep limits.")
         if fewer:
             text += (" In force evaluations CVODE needs fewer than any of ours at error " +
-                     ", ".join(fewer) + ": it is slower in time because each of its evaluations costs more (Newton "
-                     "linear algebra, the solver's own bookkeeping).")
+                     ", ".join(fewer) + "; where it is slower in time nevertheless, each of its evaluations costs more "
+                     "(linear algebra, the solver's own bookkeeping).")
         md.append(text + "\n")
         summary.append(text)
         t = c.get("target")
