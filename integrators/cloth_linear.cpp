@@ -3,8 +3,71 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <array>
+
+#include "problems/cloth/parallel.hpp"
 
 namespace odestudy {
+
+namespace cg_kernels {
+
+namespace {
+
+// Vectors shorter than this run on one thread: a parallel region costs more than the pass.
+constexpr Eigen::Index kParallelLength = 1 << 15;
+
+// Calls block(begin, length) for the kCgBlocks fixed blocks of [0, n) and returns the sum of
+// their results, added in block order.
+template <class Block>
+double blocked_sum(Eigen::Index n, const Block& block) {
+  std::array<double, kCgBlocks> sums{};
+  const Eigen::Index size = (n + kCgBlocks - 1) / kCgBlocks;
+  const int threads = n >= kParallelLength ? kernel_threads() : 1;
+#ifdef _OPENMP
+#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1)
+#else
+  (void)threads;
+#endif
+  for (Eigen::Index b = 0; b < kCgBlocks; ++b) {
+    const Eigen::Index begin = std::min(n, b * size);
+    sums[static_cast<std::size_t>(b)] = block(begin, std::min(n, begin + size) - begin);
+  }
+  double total = 0.0;
+  for (double s : sums) total += s;
+  return total;
+}
+
+}  // namespace
+
+double dot(CRef a, CRef b) {
+  return blocked_sum(a.size(), [&](Eigen::Index i, Eigen::Index m) {
+    return a.segment(i, m).dot(b.segment(i, m));
+  });
+}
+
+double update_solution(double alpha, CRef p, CRef Ap, VRef x, VRef r) {
+  return blocked_sum(p.size(), [&](Eigen::Index i, Eigen::Index m) {
+    x.segment(i, m) += alpha * p.segment(i, m);
+    r.segment(i, m) -= alpha * Ap.segment(i, m);
+    return r.segment(i, m).squaredNorm();
+  });
+}
+
+double precondition(CRef d, CRef r, VRef z) {
+  return blocked_sum(r.size(), [&](Eigen::Index i, Eigen::Index m) {
+    z.segment(i, m) = d.segment(i, m).cwiseProduct(r.segment(i, m));
+    return r.segment(i, m).dot(z.segment(i, m));
+  });
+}
+
+void update_direction(double beta, CRef z, VRef p) {
+  blocked_sum(p.size(), [&](Eigen::Index i, Eigen::Index m) {
+    p.segment(i, m) = z.segment(i, m) + beta * p.segment(i, m);
+    return 0.0;
+  });
+}
+
+}  // namespace cg_kernels
 
 namespace {
 

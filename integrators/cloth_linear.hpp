@@ -49,6 +49,21 @@ inline void symmetric_product(const SpMat& A, CRef q, VRef out) {
   out.noalias() = A.transpose() * q;
 }
 
+// The vector operations of one CG iteration, fused so that each pass reads its vectors once,
+// and run on kernel_threads() for long vectors. Every reduction sums kCgBlocks fixed blocks
+// and then adds the block sums in order, so the result is bitwise the same on any number of
+// threads (and the same whether or not the loop is parallel).
+namespace cg_kernels {
+inline constexpr Eigen::Index kCgBlocks = 64;
+double dot(CRef a, CRef b);
+// x += alpha p and r -= alpha Ap; returns |r|^2.
+double update_solution(double alpha, CRef p, CRef Ap, VRef x, VRef r);
+// z = d .* r; returns r . z.
+double precondition(CRef d, CRef r, VRef z);
+// p = z + beta p.
+void update_direction(double beta, CRef z, VRef p);
+}  // namespace cg_kernels
+
 // Scratch vectors of preconditioned_cg, sized once.
 struct CgWorkspace {
   Vec r, z, p, Ap;
@@ -85,10 +100,9 @@ CgResult preconditioned_cg(const ApplyA& apply_A, CRef inverse_diagonal, CRef b,
   // 1e-156 must not underflow p^T A p to zero and look indefinite.
   const double b_norm = std::sqrt(b_norm2);
   const double threshold = tol * tol;
-  w.r = b / b_norm;                          // r = b - A x, x = 0
-  w.z = inverse_diagonal.cwiseProduct(w.r);  // z = P^-1 r
-  w.p = w.z;                                 // first search direction
-  double rz = w.r.dot(w.z);
+  w.r = b / b_norm;                                                  // r = b - A x, x = 0
+  double rz = cg_kernels::precondition(inverse_diagonal, w.r, w.z);  // z = P^-1 r
+  w.p = w.z;                                                         // first search direction
   auto finish = [&](CgResult::Outcome outcome) {
     x *= b_norm;
     result.outcome = outcome;
@@ -97,20 +111,17 @@ CgResult preconditioned_cg(const ApplyA& apply_A, CRef inverse_diagonal, CRef b,
   while (result.iterations < max_iterations) {
     apply_A(w.p, w.Ap);  // Ap = A p, the bottleneck
     ++result.iterations;
-    const double pAp = w.p.dot(w.Ap);
+    const double pAp = cg_kernels::dot(w.p, w.Ap);
     if (!(pAp > 0.0)) {  // A p has no positive curvature along p
       result.curvature = pAp;
       return finish(CgResult::Outcome::not_positive_definite);
     }
     const double alpha = rz / pAp;  // step length along p
-    x += alpha * w.p;
-    w.r -= alpha * w.Ap;
-    const double r_norm2 = w.r.squaredNorm();
+    const double r_norm2 = cg_kernels::update_solution(alpha, w.p, w.Ap, x, w.r);
     result.relative_residual = std::sqrt(r_norm2);
     if (r_norm2 < threshold) return finish(CgResult::Outcome::converged);
-    w.z = inverse_diagonal.cwiseProduct(w.r);
-    const double rz_new = w.r.dot(w.z);
-    w.p = w.z + (rz_new / rz) * w.p;  // p = z + beta p, beta = r+.z+ / r.z
+    const double rz_new = cg_kernels::precondition(inverse_diagonal, w.r, w.z);
+    cg_kernels::update_direction(rz_new / rz, w.z, w.p);  // beta = r+.z+ / r.z
     rz = rz_new;
   }
   return finish(CgResult::Outcome::max_iterations);

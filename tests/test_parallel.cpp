@@ -76,6 +76,44 @@ TEST(ClothParallel, TwoThreadsGiveBitwiseTheSerialResults) {
   }
 }
 
+// CG's fused vector passes sum fixed blocks in a fixed order: a solve long enough to run them
+// in parallel (n above their serial threshold) gives bitwise the serial iterate, and solves.
+TEST(ClothParallel, ConjugateGradientsOnTwoThreadsGiveBitwiseTheSerialSolve) {
+  const Eigen::Index n = 100'000;
+  std::vector<Eigen::Triplet<double>> entries;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    entries.emplace_back(i, i,
+                         4.0 + std::sin(0.3 * static_cast<double>(i)));  // SPD: diagonally dominant
+    if (i + 1 < n) {
+      entries.emplace_back(i, i + 1, -1.0);
+      entries.emplace_back(i + 1, i, -1.0);
+    }
+  }
+  SpMat A(n, n);
+  A.setFromTriplets(entries.begin(), entries.end());
+  Vec b(n);
+  for (Eigen::Index i = 0; i < n; ++i) b[i] = std::cos(0.01 * static_cast<double>(i));
+  const Vec inverse_diagonal = A.diagonal().cwiseInverse();
+  auto solve = [&](int threads, Vec& x) {
+    set_kernel_threads(threads);
+    CgWorkspace w;
+    w.resize(n);
+    x.resize(n);
+    const CgResult r = preconditioned_cg([&](CRef q, VRef out) { symmetric_product(A, q, out); },
+                                         inverse_diagonal, b, x, 1e-10, 1000, w);
+    set_kernel_threads(1);
+    return r;
+  };
+  Vec serial, parallel;
+  const CgResult one = solve(1, serial);
+  const CgResult two = solve(2, parallel);
+  ASSERT_EQ(one.outcome, CgResult::Outcome::converged);
+  EXPECT_EQ(one.iterations, two.iterations);
+  EXPECT_TRUE(identical(serial, parallel));
+  // The recursive residual's bound holds for the true one too, up to round-off growth.
+  EXPECT_LT((b - A * serial).norm(), 1e-9 * b.norm());
+}
+
 TEST(ClothParallel, ThreadCountIsOptInAndClamped) {
   EXPECT_EQ(kernel_threads(), 1);
   set_kernel_threads(0);
