@@ -146,6 +146,8 @@ int run(const RunFlags& f) {
                      : nlohmann::json()},
       {"momentum_max_drift", json_number(s.momentum_max_drift)},
       {"max_penetration", json_number(s.max_penetration)},
+      {"penetration_limit", json_number(s.penetration_limit)},
+      {"deep_penetration", s.deep_penetration},
       {"constraint_violation_max", r.totals.constraint_iterations > 0
                                        ? nlohmann::json(r.totals.constraint_violation)
                                        : nlohmann::json()},
@@ -175,7 +177,10 @@ int run(const RunFlags& f) {
                s.energy_max_error.value_or(NAN));
   if (s.momentum_max_drift) fmt::print("  momentum drift    {:.3e}\n", *s.momentum_max_drift);
   if (s.max_penetration)
-    fmt::print("  deepest penetration into the obstacle {:.3e} m\n", *s.max_penetration);
+    fmt::print("  deepest penetration into the obstacle {:.3e} m{}\n", *s.max_penetration,
+               s.deep_penetration ? fmt::format(", deeper than the limit {:.3g} m",
+                                                s.penetration_limit.value_or(NAN))
+                                  : "");
   if (r.totals.constraint_iterations)
     fmt::print("  constraint violation after projection, max {:.3e}\n",
                r.totals.constraint_violation);

@@ -447,6 +447,8 @@ TEST(Faults, DeepPenetrationIsReportedWithTheLimit) {
   const std::string message = run_message(deep, "ok", "deep penetration: a particle sank ");
   ASSERT_TRUE(deep["max_penetration"].is_number());
   EXPECT_GT(deep["max_penetration"].get<double>(), 0.03);
+  EXPECT_EQ(deep["deep_penetration"], true);
+  EXPECT_EQ(deep["penetration_limit"], 0.03);
   EXPECT_NEAR(number_after(message, "sank "), deep["max_penetration"].get<double>(), 1e-3)
       << message;
   EXPECT_TRUE(contains(message, "more than 0.03 m (a tenth of the sphere radius 0.3 m)"))
@@ -457,6 +459,7 @@ TEST(Faults, DeepPenetrationIsReportedWithTheLimit) {
   const json resolved = cli_json(fall + "--dt 1e-3");
   EXPECT_EQ(resolved["status"], "ok");
   EXPECT_EQ(resolved["message"], "");
+  EXPECT_EQ(resolved["deep_penetration"], false);
   EXPECT_GT(resolved["max_penetration"].get<double>(), 0.0) << "the cloth must reach the sphere";
   EXPECT_LT(resolved["max_penetration"].get<double>(), 0.020);
 }
