@@ -16,5 +16,10 @@ if(ODESTUDY_FUZZ)
   add_link_options(${ODESTUDY_SANITIZER_FLAGS})
 elseif(ODESTUDY_SANITIZE)
   add_compile_options(${ODESTUDY_SANITIZER_FLAGS})
+  # GCC's manual warns that the sanitizers raise false -Wmaybe-uninitialized warnings; g++ 12
+  # gives them inside libstdc++'s <regex> and <functional> under -fsanitize=address.
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    add_compile_options(-Wno-maybe-uninitialized)
+  endif()
   add_link_options(${ODESTUDY_SANITIZER_FLAGS})
 endif()
