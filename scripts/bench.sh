@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Builds build/release (scripts/build.sh), runs the benchmark binaries with JSON output into
-# reports/data/, and renders reports/performance.md with its figures. About 10 minutes on 2 cores.
+# reports/data/, and renders reports/performance.md with its figures. About 11 minutes on a quiet
+# 2-core machine (bench_work_precision about 5 of them); 13.7 minutes at a load average of 6.
 #   scripts/bench.sh [--quick]     --quick: one repetition, short runs (a check, not a result)
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
