@@ -40,14 +40,6 @@ int largest_size(const std::string& method) {
   return 256;
 }
 
-long internal_steps(const Integrator& integrator) {
-  if (const auto* c = dynamic_cast<const CvodeIntegrator*>(&integrator))
-    return c->solver_counters().steps;
-  if (const auto* a = dynamic_cast<const ArkodeIntegrator*>(&integrator))
-    return a->solver_counters().steps;
-  return 0;
-}
-
 struct Variant {
   std::string label;  // benchmark name
   std::string method;
@@ -77,7 +69,7 @@ void one_step(benchmark::State& state, const Variant& variant, int n) {
   StepStats stats;
   long k = 0;
   long calls = 0;
-  const long steps_before = internal_steps(*integrator);
+  const long steps_before = adaptive_internal_steps(*integrator);
   Stopwatch w;
   w.start();
   for (auto _ : state) {
@@ -105,7 +97,7 @@ void one_step(benchmark::State& state, const Variant& variant, int n) {
   state.counters["jacobians_per_step"] = per_call(static_cast<double>(cloth->counters().jacobian));
   state.counters["linear_iters_per_step"] = per_call(static_cast<double>(stats.linear_iterations));
   if (adaptive) {
-    const double internal = static_cast<double>(internal_steps(*integrator) - steps_before);
+    const double internal = static_cast<double>(adaptive_internal_steps(*integrator) - steps_before);
     state.counters["internal_steps_per_call"] = per_call(internal);
     if (internal > 0) state.counters["us_per_internal_step"] = 1e6 * seconds / internal;
   }
