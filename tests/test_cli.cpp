@@ -89,6 +89,11 @@ TEST(Cli, BadInputIsExitTwoWithOneLineNamingTheFlag) {
       {base + "--dt 0.1 --trajectory /nonexistent/dir/t.csv", "--trajectory"},
       {"run --problem exponential-decay --integrator verlet --dt 0.1", "second-order"},
       {"convergence --problem nope", "--problem"},
+      {base + "--dt 0.1 --steps 10", "exactly one of --dt and --steps"},
+      {base + "--steps 1000 --max-steps 100", "--max-steps 100"},
+      {base + "--dt 1e-9", "exceed --max-steps"},
+      {"--threads 0 " + base + "--dt 0.1", "--threads"},
+      {"run --problem cloth --integrator rk4 --dt 0.1 --set n=1001", "[2, 1000]"},
   };
   for (const auto& [args, needle] : bad) {
     Outcome o = run(args);
