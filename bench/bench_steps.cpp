@@ -97,7 +97,8 @@ void one_step(benchmark::State& state, const Variant& variant, int n) {
   state.counters["jacobians_per_step"] = per_call(static_cast<double>(cloth->counters().jacobian));
   state.counters["linear_iters_per_step"] = per_call(static_cast<double>(stats.linear_iterations));
   if (adaptive) {
-    const double internal = static_cast<double>(adaptive_internal_steps(*integrator) - steps_before);
+    const double internal =
+        static_cast<double>(adaptive_internal_steps(*integrator) - steps_before);
     state.counters["internal_steps_per_call"] = per_call(internal);
     if (internal > 0) state.counters["us_per_internal_step"] = 1e6 * seconds / internal;
   }
