@@ -47,9 +47,18 @@ add_library(odestudy_core ${ODESTUDY_CORE_SOURCES})
 add_library(odestudy::core ALIAS odestudy_core)
 set_target_properties(odestudy_core PROPERTIES EXPORT_NAME core OUTPUT_NAME odestudy)
 target_compile_options(odestudy_core PRIVATE ${ODESTUDY_WARNINGS})
+# The library's headers are included as "odestudy/<folder>/<file>.hpp", in the tree as when
+# installed, so that a user's own problems/ or analysis/ folder cannot shadow them. In the tree
+# that prefix is a folder of the build whose entries link to the source folders.
+set(ODESTUDY_LIBRARY_FOLDERS problems integrators analysis)
+set(ODESTUDY_INCLUDE_ROOT ${PROJECT_BINARY_DIR}/include)
+file(MAKE_DIRECTORY ${ODESTUDY_INCLUDE_ROOT}/odestudy)
+foreach(folder ${ODESTUDY_LIBRARY_FOLDERS})
+  file(CREATE_LINK ${PROJECT_SOURCE_DIR}/${folder} ${ODESTUDY_INCLUDE_ROOT}/odestudy/${folder} SYMBOLIC)
+endforeach()
 target_include_directories(odestudy_core PUBLIC
-  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
-  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/odestudy>)
+  $<BUILD_INTERFACE:${ODESTUDY_INCLUDE_ROOT}>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_include_directories(odestudy_core SYSTEM PRIVATE ${SPECTRA_INCLUDE_DIR})
 target_link_libraries(odestudy_core
   PUBLIC Eigen3::Eigen
@@ -86,7 +95,7 @@ endif()
 install(TARGETS odestudy_core EXPORT odestudyTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
-install(DIRECTORY problems integrators analysis
+install(DIRECTORY ${ODESTUDY_LIBRARY_FOLDERS}
   DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/odestudy FILES_MATCHING PATTERN "*.hpp")
 install(EXPORT odestudyTargets NAMESPACE odestudy:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/odestudy)
 include(CMakePackageConfigHelpers)

@@ -1,12 +1,12 @@
-#include "analysis/convergence.hpp"
+#include "odestudy/analysis/convergence.hpp"
 
 #include <fmt/format.h>
 
 #include <cmath>
 #include <limits>
 
-#include "analysis/fit.hpp"
-#include "analysis/norms.hpp"
+#include "odestudy/analysis/fit.hpp"
+#include "odestudy/analysis/norms.hpp"
 
 namespace odestudy {
 

@@ -20,9 +20,9 @@
 #include <string>
 #include <vector>
 
-#include "analysis/driver.hpp"
-#include "analysis/reference.hpp"
-#include "integrators/registry.hpp"
+#include "odestudy/analysis/driver.hpp"
+#include "odestudy/analysis/reference.hpp"
+#include "odestudy/integrators/registry.hpp"
 
 namespace odestudy {
 

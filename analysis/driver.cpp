@@ -1,4 +1,4 @@
-#include "analysis/driver.hpp"
+#include "odestudy/analysis/driver.hpp"
 
 #include <fmt/format.h>
 

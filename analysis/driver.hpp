@@ -7,7 +7,7 @@
 #include <optional>
 #include <string>
 
-#include "integrators/integrator.hpp"
+#include "odestudy/integrators/integrator.hpp"
 
 namespace odestudy {
 

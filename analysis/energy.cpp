@@ -1,4 +1,4 @@
-#include "analysis/energy.hpp"
+#include "odestudy/analysis/energy.hpp"
 
 #include <fmt/format.h>
 
@@ -9,10 +9,10 @@
 #include <numbers>
 #include <stdexcept>
 
-#include "analysis/fit.hpp"
-#include "analysis/spectrum.hpp"
-#include "problems/constraints.hpp"
-#include "problems/registry.hpp"
+#include "odestudy/analysis/fit.hpp"
+#include "odestudy/analysis/spectrum.hpp"
+#include "odestudy/problems/constraints.hpp"
+#include "odestudy/problems/registry.hpp"
 
 namespace odestudy {
 

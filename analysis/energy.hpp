@@ -44,9 +44,9 @@
 #include <utility>
 #include <vector>
 
-#include "analysis/driver.hpp"
-#include "analysis/stability.hpp"
-#include "integrators/registry.hpp"
+#include "odestudy/analysis/driver.hpp"
+#include "odestudy/analysis/stability.hpp"
+#include "odestudy/integrators/registry.hpp"
 
 namespace odestudy {
 

@@ -1,4 +1,4 @@
-#include "analysis/fit.hpp"
+#include "odestudy/analysis/fit.hpp"
 
 #include <cmath>
 

@@ -4,7 +4,7 @@
 // relative for large ones. Stated as "mixed-max" in the outputs.
 #pragma once
 
-#include "problems/problem.hpp"
+#include "odestudy/problems/problem.hpp"
 
 namespace odestudy {
 

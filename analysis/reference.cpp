@@ -1,4 +1,4 @@
-#include "analysis/reference.hpp"
+#include "odestudy/analysis/reference.hpp"
 
 #include <fmt/format.h>
 
@@ -6,8 +6,8 @@
 #include <limits>
 #include <stdexcept>
 
-#include "analysis/norms.hpp"
-#include "integrators/sundials/cvode.hpp"
+#include "odestudy/analysis/norms.hpp"
+#include "odestudy/integrators/sundials/cvode.hpp"
 
 namespace odestudy {
 

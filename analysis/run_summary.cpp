@@ -1,10 +1,10 @@
-#include "analysis/run_summary.hpp"
+#include "odestudy/analysis/run_summary.hpp"
 
 #include <fmt/format.h>
 
 #include <cmath>
 
-#include "analysis/norms.hpp"
+#include "odestudy/analysis/norms.hpp"
 
 namespace odestudy {
 

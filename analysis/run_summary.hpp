@@ -5,7 +5,7 @@
 
 #include <optional>
 
-#include "analysis/driver.hpp"
+#include "odestudy/analysis/driver.hpp"
 
 namespace odestudy {
 

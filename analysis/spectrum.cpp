@@ -1,4 +1,4 @@
-#include "analysis/spectrum.hpp"
+#include "odestudy/analysis/spectrum.hpp"
 
 #include <Spectra/MatOp/SparseSymMatProd.h>
 #include <Spectra/SymEigsSolver.h>

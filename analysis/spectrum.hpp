@@ -23,7 +23,7 @@
 
 #include <string>
 
-#include "problems/problem.hpp"
+#include "odestudy/problems/problem.hpp"
 
 namespace odestudy {
 

@@ -1,4 +1,4 @@
-#include "analysis/stability.hpp"
+#include "odestudy/analysis/stability.hpp"
 
 #include <fmt/format.h>
 
@@ -12,10 +12,10 @@
 #include <numbers>
 #include <stdexcept>
 
-#include "analysis/driver.hpp"
-#include "analysis/energy.hpp"
-#include "analysis/fit.hpp"
-#include "problems/registry.hpp"
+#include "odestudy/analysis/driver.hpp"
+#include "odestudy/analysis/energy.hpp"
+#include "odestudy/analysis/fit.hpp"
+#include "odestudy/problems/registry.hpp"
 
 namespace odestudy {
 

@@ -43,8 +43,8 @@
 #include <utility>
 #include <vector>
 
-#include "analysis/spectrum.hpp"
-#include "integrators/registry.hpp"
+#include "odestudy/analysis/spectrum.hpp"
+#include "odestudy/integrators/registry.hpp"
 
 namespace odestudy {
 

@@ -4,6 +4,8 @@ file(GLOB ODESTUDY_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.c
 list(REMOVE_ITEM ODESTUDY_CLI_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
 add_library(odestudy_cli STATIC ${ODESTUDY_CLI_SOURCES})
 target_compile_options(odestudy_cli PRIVATE ${ODESTUDY_WARNINGS})
+# The command line's own headers ("app/...") are not installed; they come from the tree.
+target_include_directories(odestudy_cli PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(odestudy_cli
   PUBLIC odestudy::core CLI11::CLI11
   PRIVATE fmt::fmt nlohmann_json::nlohmann_json)

@@ -3,9 +3,9 @@
 
 #include <iostream>
 
-#include "analysis/convergence.hpp"
-#include "analysis/norms.hpp"
 #include "app/common.hpp"
+#include "odestudy/analysis/convergence.hpp"
+#include "odestudy/analysis/norms.hpp"
 
 namespace odestudy::app {
 

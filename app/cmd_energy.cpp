@@ -5,8 +5,8 @@
 #include <cmath>
 #include <iostream>
 
-#include "analysis/energy.hpp"
 #include "app/sweep_support.hpp"
+#include "odestudy/analysis/energy.hpp"
 
 namespace odestudy::app {
 

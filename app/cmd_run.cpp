@@ -5,9 +5,9 @@
 
 #include <iostream>
 
-#include "analysis/norms.hpp"
-#include "analysis/run_summary.hpp"
 #include "app/common.hpp"
+#include "odestudy/analysis/norms.hpp"
+#include "odestudy/analysis/run_summary.hpp"
 
 namespace odestudy::app {
 

@@ -6,8 +6,8 @@
 #include <cmath>
 #include <iostream>
 
-#include "analysis/stability.hpp"
 #include "app/sweep_support.hpp"
+#include "odestudy/analysis/stability.hpp"
 
 namespace odestudy::app {
 

@@ -13,8 +13,8 @@
 #include <string>
 #include <vector>
 
-#include "integrators/registry.hpp"
-#include "problems/registry.hpp"
+#include "odestudy/integrators/registry.hpp"
+#include "odestudy/problems/registry.hpp"
 
 namespace odestudy::app {
 

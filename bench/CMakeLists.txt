@@ -3,6 +3,7 @@ find_package(benchmark REQUIRED)
 # The shared support (scenes, thread count, machine ceilings, counters).
 add_library(odestudy_bench_support STATIC bench_support.cpp)
 target_compile_options(odestudy_bench_support PRIVATE ${ODESTUDY_WARNINGS})
+target_include_directories(odestudy_bench_support PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(odestudy_bench_support PUBLIC odestudy::core benchmark::benchmark)
 
 foreach(name bench_kernels bench_steps bench_work_precision)

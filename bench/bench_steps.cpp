@@ -14,9 +14,9 @@
 #include <cmath>
 
 #include "bench/bench_support.hpp"
-#include "integrators/registry.hpp"
-#include "integrators/sundials/arkode.hpp"
-#include "integrators/sundials/cvode.hpp"
+#include "odestudy/integrators/registry.hpp"
+#include "odestudy/integrators/sundials/arkode.hpp"
+#include "odestudy/integrators/sundials/cvode.hpp"
 
 namespace odestudy::bench {
 

@@ -1,8 +1,8 @@
 #include "bench/bench_support.hpp"
 
-#include "integrators/sundials/arkode.hpp"
-#include "integrators/sundials/cvode.hpp"
-#include "problems/cloth/parallel.hpp"
+#include "odestudy/integrators/sundials/arkode.hpp"
+#include "odestudy/integrators/sundials/cvode.hpp"
+#include "odestudy/problems/cloth/parallel.hpp"
 
 #ifdef _OPENMP
 #include <omp.h>

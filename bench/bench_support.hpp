@@ -10,8 +10,8 @@
 #include <memory>
 #include <string>
 
-#include "integrators/integrator.hpp"
-#include "problems/cloth/cloth.hpp"
+#include "odestudy/integrators/integrator.hpp"
+#include "odestudy/problems/cloth/cloth.hpp"
 
 namespace odestudy::bench {
 

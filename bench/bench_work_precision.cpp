@@ -36,12 +36,12 @@
 #include <string>
 #include <vector>
 
-#include "analysis/driver.hpp"
-#include "analysis/norms.hpp"
-#include "analysis/reference.hpp"
 #include "bench/bench_support.hpp"
-#include "integrators/registry.hpp"
-#include "problems/registry.hpp"
+#include "odestudy/analysis/driver.hpp"
+#include "odestudy/analysis/norms.hpp"
+#include "odestudy/analysis/reference.hpp"
+#include "odestudy/integrators/registry.hpp"
+#include "odestudy/problems/registry.hpp"
 
 namespace odestudy::bench {
 

@@ -11,8 +11,8 @@
 // and every mode is damped, |R| <= 1 for all h > 0 (unconditionally stable, like implicit
 // Euler on the test equation), including the stiff dampers that limit implicit-euler-cg. It
 // damps numerically as implicit Euler does. Needs the mechanical view and force Jacobians.
-#include "integrators/cloth_linear.hpp"
-#include "integrators/registry.hpp"
+#include "odestudy/integrators/cloth_linear.hpp"
+#include "odestudy/integrators/registry.hpp"
 
 namespace odestudy {
 

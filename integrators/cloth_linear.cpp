@@ -1,11 +1,11 @@
-#include "integrators/cloth_linear.hpp"
+#include "odestudy/integrators/cloth_linear.hpp"
 
 #include <fmt/format.h>
 
 #include <algorithm>
 #include <array>
 
-#include "problems/cloth/parallel.hpp"
+#include "odestudy/problems/cloth/parallel.hpp"
 
 namespace odestudy {
 

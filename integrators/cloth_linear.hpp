@@ -36,7 +36,7 @@
 #include <cmath>
 #include <vector>
 
-#include "integrators/integrator.hpp"
+#include "odestudy/integrators/integrator.hpp"
 
 namespace odestudy {
 

@@ -5,7 +5,7 @@
 // Order 1, one evaluation a step. Amplification R(z) = 1 + z: stable on the disc |1 + z| <= 1,
 // so on y' = -k y for h <= 2/k (oscillating for h > 1/k); on the rotating field (z = i omega h)
 // |R| = sqrt(1 + (omega h)^2) > 1 for every h: Euler spirals outward at any step size.
-#include "integrators/registry.hpp"
+#include "odestudy/integrators/registry.hpp"
 
 namespace odestudy {
 

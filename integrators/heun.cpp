@@ -4,8 +4,8 @@
 //
 // Order 2, two evaluations a step. Same stability polynomial as the midpoint rule,
 // R(z) = 1 + z + z^2/2 (every two-stage order-2 explicit RK method has it).
-#include "integrators/registry.hpp"
-#include "integrators/two_stage_rk.hpp"
+#include "odestudy/integrators/registry.hpp"
+#include "odestudy/integrators/two_stage_rk.hpp"
 
 namespace odestudy {
 

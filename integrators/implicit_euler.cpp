@@ -9,8 +9,8 @@
 // say, but it damps: on the undamped oscillator |R(i omega h)| = 1 / sqrt(1 + (omega h)^2) per
 // step (the rotating field spirals inward), the numerical damping the notes warn about.
 // On y' = -k y one step multiplies by exactly 1 / (1 + k h).
-#include "integrators/registry.hpp"
-#include "integrators/stage_newton.hpp"
+#include "odestudy/integrators/registry.hpp"
+#include "odestudy/integrators/stage_newton.hpp"
 
 namespace odestudy {
 

@@ -14,8 +14,8 @@
 // largest damping rate c, the top eigenvalue of -M^-1 D (about 10 kd / m on a grid, 959 /s
 // for the default cloth, so h < ~2e-3 s there); baraff-witkin removes that limit. Needs the
 // mechanical view and force Jacobians.
-#include "integrators/cloth_linear.hpp"
-#include "integrators/registry.hpp"
+#include "odestudy/integrators/cloth_linear.hpp"
+#include "odestudy/integrators/registry.hpp"
 
 namespace odestudy {
 

@@ -7,8 +7,8 @@
 // energy of a linear oscillator) and A-stable: R(z) = (1 + z/2) / (1 - z/2), |R(i w)| = 1.
 // The counterpoint to implicit Euler: unconditionally stable without numerical damping, at
 // the price of a phase error and no damping of stiff high-frequency modes.
-#include "integrators/registry.hpp"
-#include "integrators/stage_newton.hpp"
+#include "odestudy/integrators/registry.hpp"
+#include "odestudy/integrators/stage_newton.hpp"
 
 namespace odestudy {
 

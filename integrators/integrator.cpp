@@ -1,4 +1,4 @@
-#include "integrators/integrator.hpp"
+#include "odestudy/integrators/integrator.hpp"
 
 #include <fmt/format.h>
 

@@ -6,8 +6,8 @@
 #include <optional>
 #include <string>
 
-#include "problems/parameters.hpp"
-#include "problems/problem.hpp"
+#include "odestudy/problems/parameters.hpp"
+#include "odestudy/problems/problem.hpp"
 
 namespace odestudy {
 

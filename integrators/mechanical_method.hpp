@@ -4,7 +4,7 @@
 // reused) or starts afresh.
 #pragma once
 
-#include "integrators/integrator.hpp"
+#include "odestudy/integrators/integrator.hpp"
 
 namespace odestudy {
 

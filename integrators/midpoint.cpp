@@ -6,8 +6,8 @@
 // x+ = x + h b1, v+ = v + h b2). Order 2, two evaluations a step. R(z) = 1 + z + z^2/2:
 // real stability interval [-2, 0]; on the imaginary axis |R| = sqrt(1 + (h omega)^4 / 4) > 1,
 // a slow outward spiral on the rotating field.
-#include "integrators/registry.hpp"
-#include "integrators/two_stage_rk.hpp"
+#include "odestudy/integrators/registry.hpp"
+#include "odestudy/integrators/two_stage_rk.hpp"
 
 namespace odestudy {
 

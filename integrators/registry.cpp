@@ -1,4 +1,4 @@
-#include "integrators/registry.hpp"
+#include "odestudy/integrators/registry.hpp"
 
 #include <fmt/format.h>
 

@@ -8,7 +8,7 @@
 #include <type_traits>
 #include <vector>
 
-#include "integrators/integrator.hpp"
+#include "odestudy/integrators/integrator.hpp"
 
 namespace odestudy {
 

@@ -7,7 +7,7 @@
 //
 // Order 4. R(z) = 1 + z + z^2/2 + z^3/6 + z^4/24: real stability interval [-2.7853, 0],
 // imaginary interval [-2 sqrt 2, 2 sqrt 2] (|R| < 1 inside: a slow inward spiral).
-#include "integrators/registry.hpp"
+#include "odestudy/integrators/registry.hpp"
 
 namespace odestudy {
 

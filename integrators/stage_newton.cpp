@@ -1,4 +1,4 @@
-#include "integrators/stage_newton.hpp"
+#include "odestudy/integrators/stage_newton.hpp"
 
 #include <fmt/format.h>
 

@@ -13,7 +13,7 @@
 #include <Eigen/LU>
 #include <Eigen/SparseLU>
 
-#include "integrators/integrator.hpp"
+#include "odestudy/integrators/integrator.hpp"
 
 namespace odestudy {
 

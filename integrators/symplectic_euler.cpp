@@ -7,8 +7,8 @@
 // stays bounded (O(h)) instead of drifting. On the oscillator x'' = -omega^2 x the one-step
 // map has determinant 1 and is stable for omega h <= 2. With damping the force is taken at
 // v_k (explicit in v); the method stays first order and is no longer symplectic.
-#include "integrators/mechanical_method.hpp"
-#include "integrators/registry.hpp"
+#include "odestudy/integrators/mechanical_method.hpp"
+#include "odestudy/integrators/registry.hpp"
 
 namespace odestudy {
 

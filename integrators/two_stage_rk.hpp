@@ -7,7 +7,7 @@
 // polynomial R(z) = 1 + z + z^2/2.
 #pragma once
 
-#include "integrators/integrator.hpp"
+#include "odestudy/integrators/integrator.hpp"
 
 namespace odestudy {
 

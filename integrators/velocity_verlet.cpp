@@ -15,8 +15,8 @@
 // instead w = v_k + h a_k, an Euler predictor of v_{k+1} accurate to O(h^2), which keeps the
 // method second order at one evaluation a step (the convergence audit measures it). Without
 // damping w plays no role and the method is the classical one.
-#include "integrators/mechanical_method.hpp"
-#include "integrators/registry.hpp"
+#include "odestudy/integrators/mechanical_method.hpp"
+#include "odestudy/integrators/registry.hpp"
 
 namespace odestudy {
 

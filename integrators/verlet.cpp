@@ -14,8 +14,8 @@
 // Order 2, one force evaluation a step; symplectic in (x_k, x_{k-1}) for conservative forces,
 // stable on x'' = -omega^2 x for omega h <= 2. Not self-starting: a step that does not continue
 // the previous one (different y or h) restarts with the Taylor start.
-#include "integrators/mechanical_method.hpp"
-#include "integrators/registry.hpp"
+#include "odestudy/integrators/mechanical_method.hpp"
+#include "odestudy/integrators/registry.hpp"
 
 namespace odestudy {
 

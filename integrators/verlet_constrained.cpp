@@ -21,9 +21,9 @@
 // expected_order() is 2 for links=max-stretch and 1 for links=rigid.
 #include <fmt/format.h>
 
-#include "integrators/mechanical_method.hpp"
-#include "integrators/registry.hpp"
-#include "problems/constraints.hpp"
+#include "odestudy/integrators/mechanical_method.hpp"
+#include "odestudy/integrators/registry.hpp"
+#include "odestudy/problems/constraints.hpp"
 
 namespace odestudy {
 

@@ -12,7 +12,7 @@
 // not move.
 #pragma once
 
-#include "problems/problem.hpp"
+#include "odestudy/problems/problem.hpp"
 
 namespace odestudy {
 

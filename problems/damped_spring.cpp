@@ -1,4 +1,4 @@
-#include "problems/damped_spring.hpp"
+#include "odestudy/problems/damped_spring.hpp"
 
 #include <fmt/format.h>
 

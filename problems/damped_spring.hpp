@@ -20,9 +20,9 @@
 // kd = 0; total momentum m1 v1 + m2 v2, conserved when the spring is free (not anchored).
 #pragma once
 
-#include "problems/problem.hpp"
-#include "problems/registry.hpp"
-#include "problems/spring.hpp"
+#include "odestudy/problems/problem.hpp"
+#include "odestudy/problems/registry.hpp"
+#include "odestudy/problems/spring.hpp"
 
 #include <utility>
 

@@ -1,4 +1,4 @@
-#include "problems/exponential_decay.hpp"
+#include "odestudy/problems/exponential_decay.hpp"
 
 #include <cmath>
 

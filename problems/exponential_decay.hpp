@@ -8,8 +8,8 @@
 // energy; the Jacobian is the 1x1 matrix [-k].
 #pragma once
 
-#include "problems/problem.hpp"
-#include "problems/registry.hpp"
+#include "odestudy/problems/problem.hpp"
+#include "odestudy/problems/registry.hpp"
 
 namespace odestudy {
 

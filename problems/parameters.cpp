@@ -1,4 +1,4 @@
-#include "problems/parameters.hpp"
+#include "odestudy/problems/parameters.hpp"
 
 #include <fmt/format.h>
 

@@ -1,4 +1,4 @@
-#include "problems/problem.hpp"
+#include "odestudy/problems/problem.hpp"
 
 #include <vector>
 

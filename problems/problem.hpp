@@ -13,7 +13,7 @@
 #include <string>
 #include <string_view>
 
-#include "problems/parameters.hpp"
+#include "odestudy/problems/parameters.hpp"
 
 namespace odestudy {
 

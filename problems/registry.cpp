@@ -1,4 +1,4 @@
-#include "problems/registry.hpp"
+#include "odestudy/problems/registry.hpp"
 
 #include <fmt/format.h>
 

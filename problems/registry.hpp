@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "problems/problem.hpp"
+#include "odestudy/problems/problem.hpp"
 
 namespace odestudy {
 

@@ -1,4 +1,4 @@
-#include "problems/rotating_field.hpp"
+#include "odestudy/problems/rotating_field.hpp"
 
 #include <cmath>
 #include <numbers>

@@ -11,8 +11,8 @@
 // x^2 + v^2 / omega^2. Second-order (Verlet-type) methods run on this view.
 #pragma once
 
-#include "problems/problem.hpp"
-#include "problems/registry.hpp"
+#include "odestudy/problems/problem.hpp"
+#include "odestudy/problems/registry.hpp"
 
 namespace odestudy {
 

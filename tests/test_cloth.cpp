@@ -16,8 +16,8 @@
 #include <limits>
 #include <random>
 
-#include "problems/cloth/cloth.hpp"
-#include "problems/registry.hpp"
+#include "odestudy/problems/cloth/cloth.hpp"
+#include "odestudy/problems/registry.hpp"
 
 namespace odestudy {
 namespace {

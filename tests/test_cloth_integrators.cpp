@@ -12,9 +12,9 @@
 #include <random>
 #include <tuple>
 
-#include "integrators/cloth_linear.hpp"
-#include "integrators/registry.hpp"
-#include "problems/cloth/cloth.hpp"
+#include "odestudy/integrators/cloth_linear.hpp"
+#include "odestudy/integrators/registry.hpp"
+#include "odestudy/problems/cloth/cloth.hpp"
 
 namespace odestudy {
 

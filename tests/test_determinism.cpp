@@ -12,11 +12,11 @@
 #include <regex>
 #include <string>
 
-#include "analysis/driver.hpp"
 #include "cli_run.hpp"
-#include "integrators/registry.hpp"
-#include "problems/cloth/parallel.hpp"
-#include "problems/registry.hpp"
+#include "odestudy/analysis/driver.hpp"
+#include "odestudy/integrators/registry.hpp"
+#include "odestudy/problems/cloth/parallel.hpp"
+#include "odestudy/problems/registry.hpp"
 
 namespace odestudy {
 namespace {

@@ -9,10 +9,10 @@
 #include <numbers>
 #include <set>
 
-#include "analysis/energy.hpp"
 #include "cli_run.hpp"
-#include "integrators/registry.hpp"
-#include "problems/registry.hpp"
+#include "odestudy/analysis/energy.hpp"
+#include "odestudy/integrators/registry.hpp"
+#include "odestudy/problems/registry.hpp"
 
 namespace odestudy {
 namespace {

@@ -11,12 +11,12 @@
 #include <string>
 #include <vector>
 
-#include "analysis/convergence.hpp"
-#include "analysis/driver.hpp"
 #include "cli_run.hpp"
-#include "integrators/registry.hpp"
-#include "integrators/sundials/cvode.hpp"
-#include "problems/registry.hpp"
+#include "odestudy/analysis/convergence.hpp"
+#include "odestudy/analysis/driver.hpp"
+#include "odestudy/integrators/registry.hpp"
+#include "odestudy/integrators/sundials/cvode.hpp"
+#include "odestudy/problems/registry.hpp"
 
 namespace odestudy {
 namespace {

@@ -5,10 +5,10 @@
 #include <cmath>
 #include <complex>
 
-#include "analysis/convergence.hpp"
-#include "analysis/run_summary.hpp"
-#include "integrators/registry.hpp"
-#include "problems/registry.hpp"
+#include "odestudy/analysis/convergence.hpp"
+#include "odestudy/analysis/run_summary.hpp"
+#include "odestudy/integrators/registry.hpp"
+#include "odestudy/problems/registry.hpp"
 
 namespace odestudy {
 namespace {

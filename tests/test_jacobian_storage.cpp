@@ -5,7 +5,7 @@
 
 #include <Eigen/Dense>
 
-#include "problems/registry.hpp"
+#include "odestudy/problems/registry.hpp"
 
 namespace odestudy {
 namespace {

@@ -4,9 +4,9 @@
 
 #include <set>
 
-#include "integrators/cloth_linear.hpp"
-#include "problems/cloth/cloth.hpp"
-#include "problems/cloth/parallel.hpp"
+#include "odestudy/integrators/cloth_linear.hpp"
+#include "odestudy/problems/cloth/cloth.hpp"
+#include "odestudy/problems/cloth/parallel.hpp"
 
 namespace odestudy {
 namespace {

@@ -1,7 +1,7 @@
 #include <gtest/gtest.h>
 
-#include "problems/parameters.hpp"
-#include "problems/registry.hpp"
+#include "odestudy/problems/parameters.hpp"
+#include "odestudy/problems/registry.hpp"
 
 namespace odestudy {
 namespace {

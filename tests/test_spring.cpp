@@ -4,9 +4,9 @@
 
 #include <random>
 
-#include "problems/damped_spring.hpp"
-#include "problems/registry.hpp"
-#include "problems/spring.hpp"
+#include "odestudy/problems/damped_spring.hpp"
+#include "odestudy/problems/registry.hpp"
+#include "odestudy/problems/spring.hpp"
 
 namespace odestudy {
 namespace {

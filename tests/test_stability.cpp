@@ -10,11 +10,11 @@
 #include <numbers>
 #include <set>
 
-#include "analysis/spectrum.hpp"
-#include "analysis/stability.hpp"
 #include "cli_run.hpp"
-#include "integrators/registry.hpp"
-#include "problems/registry.hpp"
+#include "odestudy/analysis/spectrum.hpp"
+#include "odestudy/analysis/stability.hpp"
+#include "odestudy/integrators/registry.hpp"
+#include "odestudy/problems/registry.hpp"
 
 namespace odestudy {
 namespace {

@@ -21,13 +21,13 @@
 #include <utility>
 #include <vector>
 
-#include "analysis/fit.hpp"
-#include "analysis/norms.hpp"
-#include "analysis/reference.hpp"
-#include "integrators/sundials/arkode.hpp"
-#include "integrators/sundials/cvode.hpp"
+#include "odestudy/analysis/fit.hpp"
+#include "odestudy/analysis/norms.hpp"
+#include "odestudy/analysis/reference.hpp"
+#include "odestudy/integrators/sundials/arkode.hpp"
+#include "odestudy/integrators/sundials/cvode.hpp"
 #ifdef ODESTUDY_HAVE_ODEINT
-#include "integrators/odeint/odeint_rk4.hpp"
+#include "odestudy/integrators/odeint/odeint_rk4.hpp"
 #endif
 
 namespace odestudy {

@@ -10,7 +10,7 @@
 // interval |h omega| <= 2 sqrt(2). Odeint writes it as a generic explicit RK with these
 // coefficients; with vector_space_algebra each stage update is one Eigen expression
 // (no temporaries), and the stepper's stage vectors are sized in init().
-#include "integrators/odeint/odeint_rk4.hpp"
+#include "odestudy/integrators/odeint/odeint_rk4.hpp"
 
 #include <boost/numeric/odeint/stepper/runge_kutta4.hpp>
 

@@ -4,7 +4,7 @@
 
 #ifdef ODESTUDY_HAVE_ODEINT
 
-#include "integrators/registry.hpp"
+#include "odestudy/integrators/registry.hpp"
 
 namespace odestudy {
 

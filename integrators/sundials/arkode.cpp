@@ -22,14 +22,14 @@
 // 5 with an embedded order-4 error estimate, seven stages of which the last is the next step's
 // first (genuinely FSAL: six evaluations per accepted step), adaptive on rtol/atol. It is the
 // ode45 method; real stability interval about [-3.3, 0].
-#include "integrators/sundials/arkode.hpp"
+#include "odestudy/integrators/sundials/arkode.hpp"
 
 #include <arkode/arkode_erkstep.h>
 #include <fmt/format.h>
 
 #include <array>
 
-#include "integrators/sundials/sundials_support.hpp"
+#include "odestudy/integrators/sundials/sundials_support.hpp"
 
 namespace odestudy {
 

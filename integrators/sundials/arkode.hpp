@@ -5,7 +5,7 @@
 
 #include <memory>
 
-#include "integrators/registry.hpp"
+#include "odestudy/integrators/registry.hpp"
 
 namespace odestudy {
 

@@ -20,7 +20,7 @@
 // Both control the local error in the weighted RMS norm with weights 1/(rtol |y_i| + atol);
 // with atol = rtol that weighting is the mixed-max norm of the results (analysis/norms.hpp).
 // The declared order is the maximum order; the attained accuracy follows the tolerances.
-#include "integrators/sundials/cvode.hpp"
+#include "odestudy/integrators/sundials/cvode.hpp"
 
 #include <cvode/cvode.h>
 #include <cvode/cvode_ls.h>
@@ -38,7 +38,7 @@
 #include <stdexcept>
 #include <vector>
 
-#include "integrators/sundials/sundials_support.hpp"
+#include "odestudy/integrators/sundials/sundials_support.hpp"
 
 namespace odestudy {
 

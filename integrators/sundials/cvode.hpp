@@ -11,7 +11,7 @@
 #include <optional>
 #include <string>
 
-#include "integrators/registry.hpp"
+#include "odestudy/integrators/registry.hpp"
 
 namespace odestudy {
 

@@ -1,4 +1,4 @@
-#include "integrators/sundials/sundials_support.hpp"
+#include "odestudy/integrators/sundials/sundials_support.hpp"
 
 #include <arkode/arkode_erkstep.h>
 #include <cvode/cvode.h>

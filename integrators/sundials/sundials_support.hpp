@@ -21,7 +21,7 @@
 #include <string_view>
 #include <type_traits>
 
-#include "problems/problem.hpp"
+#include "odestudy/problems/problem.hpp"
 
 namespace odestudy::sundials {
 

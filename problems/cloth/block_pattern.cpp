@@ -1,4 +1,4 @@
-#include "problems/cloth/block_pattern.hpp"
+#include "odestudy/problems/cloth/block_pattern.hpp"
 
 #include <algorithm>
 

@@ -13,8 +13,8 @@
 #include <utility>
 #include <vector>
 
-#include "problems/problem.hpp"
-#include "problems/spring.hpp"
+#include "odestudy/problems/problem.hpp"
+#include "odestudy/problems/spring.hpp"
 
 namespace odestudy {
 

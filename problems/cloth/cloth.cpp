@@ -1,6 +1,6 @@
-#include "problems/cloth/cloth.hpp"
+#include "odestudy/problems/cloth/cloth.hpp"
 
-#include "problems/cloth/parallel.hpp"
+#include "odestudy/problems/cloth/parallel.hpp"
 
 #include <fmt/format.h>
 

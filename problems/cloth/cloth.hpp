@@ -51,13 +51,13 @@
 #include <memory>
 #include <vector>
 
-#include "problems/cloth/block_pattern.hpp"
-#include "problems/cloth/cloth_constraints.hpp"
-#include "problems/cloth/grid.hpp"
-#include "problems/cloth/obstacle.hpp"
-#include "problems/problem.hpp"
-#include "problems/registry.hpp"
-#include "problems/spring.hpp"
+#include "odestudy/problems/cloth/block_pattern.hpp"
+#include "odestudy/problems/cloth/cloth_constraints.hpp"
+#include "odestudy/problems/cloth/grid.hpp"
+#include "odestudy/problems/cloth/obstacle.hpp"
+#include "odestudy/problems/problem.hpp"
+#include "odestudy/problems/registry.hpp"
+#include "odestudy/problems/spring.hpp"
 
 namespace odestudy {
 

@@ -1,4 +1,4 @@
-#include "problems/cloth/cloth_constraints.hpp"
+#include "odestudy/problems/cloth/cloth_constraints.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -13,8 +13,8 @@
 
 #include <vector>
 
-#include "problems/cloth/obstacle.hpp"
-#include "problems/constraints.hpp"
+#include "odestudy/problems/cloth/obstacle.hpp"
+#include "odestudy/problems/constraints.hpp"
 
 namespace odestudy {
 

@@ -1,4 +1,4 @@
-#include "problems/cloth/grid.hpp"
+#include "odestudy/problems/cloth/grid.hpp"
 
 #include <algorithm>
 

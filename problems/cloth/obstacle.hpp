@@ -11,7 +11,7 @@
 // term of a compressed spring it is dropped when a definite stiffness is asked for.
 #pragma once
 
-#include "problems/spring.hpp"
+#include "odestudy/problems/spring.hpp"
 
 namespace odestudy {
 

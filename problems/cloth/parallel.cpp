@@ -1,4 +1,4 @@
-#include "problems/cloth/parallel.hpp"
+#include "odestudy/problems/cloth/parallel.hpp"
 
 #include <Eigen/Core>
 
