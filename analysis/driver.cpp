@@ -35,19 +35,34 @@ StepCount steps_for(double t0, double t_end, double h, long max_steps) {
 
 RunResult integrate(const Problem& p, Integrator& integrator, const RunSpec& spec,
                     const Observer& observe) {
-  RunResult r;
-  Vec y = p.initial_state();
-  const double h = spec.h();
-  const double bound = spec.blowup_factor * std::max(1.0, y.lpNorm<Eigen::Infinity>());
-  const EvalCounters before = p.counters();
-  const auto start = std::chrono::steady_clock::now();
+  SteppedRun run(p, integrator, spec.t0, spec.h(), p.initial_state(), spec.blowup_factor);
+  if (observe) observe(0, spec.t0, run.y());
+  run.advance(spec.steps, observe);
+  return run.finish();
+}
 
-  integrator.init(p, spec.t0, y);
-  if (observe) observe(0, spec.t0, y);
-  for (long k = 0; k < spec.steps; ++k) {
-    const double t = spec.time(k);
+SteppedRun::SteppedRun(const Problem& p, Integrator& integrator, double t0, double h, Vec y0,
+                       double blowup_factor, long first_step)
+    : p_(p),
+      integrator_(integrator),
+      t0_(t0),
+      h_(h),
+      bound_(blowup_factor * std::max(1.0, y0.lpNorm<Eigen::Infinity>())),
+      first_step_(first_step),
+      y_(std::move(y0)),
+      before_(p.counters()),
+      start_(std::chrono::steady_clock::now()) {
+  integrator_.init(p_, t0_, y_);
+}
+
+long SteppedRun::advance(long steps, const Observer& observe) {
+  RunResult& r = result_;
+  const long done_before = r.steps_done;
+  for (long i = 0; i < steps && !stopped(); ++i) {
+    const long k = step();
+    const double t = time(k);
     StepStats s;
-    const StepStatus status = integrator.step(p, t, h, y, s);
+    const StepStatus status = integrator_.step(p_, t, h_, y_, s);
     r.totals.newton_iterations += s.newton_iterations;
     r.totals.linear_iterations += s.linear_iterations;
     r.totals.linear_solves += s.linear_solves;
@@ -60,30 +75,35 @@ RunResult integrate(const Problem& p, Integrator& integrator, const RunSpec& spe
           fmt::format("step {} at t = {:g}: {}: {}", k + 1, t, status_name(status), s.message);
       if (r.status == RunStatus::diverged) {
         r.diverged_step = k + 1;
-        r.diverged_t = spec.time(k + 1);
+        r.diverged_t = time(k + 1);
       }
       break;
     }
-    r.steps_done = k + 1;
-    const bool finite = y.allFinite();
-    const double size = finite ? y.lpNorm<Eigen::Infinity>() : 0.0;
-    if (!finite || size > bound) {
+    r.steps_done += 1;
+    const bool finite = y_.allFinite();
+    const double size = finite ? y_.lpNorm<Eigen::Infinity>() : 0.0;
+    if (!finite || size > bound_) {
       r.status = RunStatus::diverged;
       r.diverged_step = k + 1;
-      r.diverged_t = spec.time(k + 1);
+      r.diverged_t = time(k + 1);
       r.message =
           finite
               ? fmt::format("state blew up at step {} (t = {:g}): |y|_inf = {:.3e} > {:.1e}", k + 1,
-                            r.diverged_t, size, bound)
+                            r.diverged_t, size, bound_)
               : fmt::format("state became non-finite at step {} (t = {:g})", k + 1, r.diverged_t);
       break;
     }
-    if (observe) observe(k + 1, spec.time(k + 1), y);
+    if (observe) observe(k + 1, time(k + 1), y_);
   }
-  r.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  r.evals.rhs = p.counters().rhs - before.rhs;
-  r.evals.jacobian = p.counters().jacobian - before.jacobian;
-  r.y_final = std::move(y);
+  return r.steps_done - done_before;
+}
+
+RunResult SteppedRun::finish() {
+  RunResult r = result_;
+  r.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  r.evals.rhs = p_.counters().rhs - before_.rhs;
+  r.evals.jacobian = p_.counters().jacobian - before_.jacobian;
+  r.y_final = y_;
   return r;
 }
 

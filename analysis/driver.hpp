@@ -51,4 +51,42 @@ using Observer = std::function<void(long k, double t, const Vec& y)>;
 RunResult integrate(const Problem& p, Integrator& integrator, const RunSpec& spec,
                     const Observer& observe = {});
 
+// A fixed-step run advanced piece by piece: integrate() is one such run taken to its end; the
+// interactive server (app/serve) advances one a frame at a time and starts a new one from the
+// current state when h or the integrator changes. Step k (numbered from first_step + 1) ends
+// at t_k = t0 + (k - first_step) h; the divergence test and the messages are integrate()'s.
+class SteppedRun {
+ public:
+  // Calls integrator.init(p, t0, y0); the blow-up bound is blowup_factor * max(1, |y0|_inf).
+  SteppedRun(const Problem& p, Integrator& integrator, double t0, double h, Vec y0,
+             double blowup_factor = RunSpec{}.blowup_factor, long first_step = 0);
+
+  // Takes up to `steps` steps, fewer when one fails or diverges (the run then stays stopped);
+  // observe(k, t_k, y) after each completed one. Returns the number of steps taken.
+  long advance(long steps, const Observer& observe = {});
+
+  bool stopped() const { return result_.status != RunStatus::ok; }
+  long step() const { return first_step_ + result_.steps_done; }  // the last completed step
+  double time(long k) const { return t0_ + static_cast<double>(k - first_step_) * h_; }
+  double t() const { return time(step()); }
+  double h() const { return h_; }
+  // The state after the last completed step; after a failed step, what the integrator left
+  // (integrate() reports it as y_final); after a divergence, the diverged state.
+  const Vec& y() const { return y_; }
+  // Status, message, steps_done and the summed step statistics so far.
+  const RunResult& progress() const { return result_; }
+  // The result with y_final, the measured evaluations and the wall time since construction.
+  RunResult finish();
+
+ private:
+  const Problem& p_;
+  Integrator& integrator_;
+  double t0_, h_, bound_;
+  long first_step_;
+  Vec y_;
+  EvalCounters before_;
+  std::chrono::steady_clock::time_point start_;
+  RunResult result_;
+};
+
 }  // namespace odestudy
