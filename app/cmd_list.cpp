@@ -7,8 +7,6 @@
 
 namespace odestudy::app {
 
-namespace {
-
 nlohmann::json list_json() {
   nlohmann::json problems = nlohmann::json::array();
   for (const auto& e : problem_registry()) {
@@ -35,6 +33,8 @@ nlohmann::json list_json() {
   }
   return {{"problems", problems}, {"integrators", integrators}};
 }
+
+namespace {
 
 void print_table() {
   fmt::print("Problems (set parameters with --set name=value):\n");

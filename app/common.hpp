@@ -59,6 +59,9 @@ nlohmann::json parameters_json(const Parameters& p);
 // A number for JSON output; null when absent or not finite (JSON has no NaN or infinity).
 nlohmann::json json_number(const std::optional<double>& v);
 
+// What `odestudy list --json` prints: {"problems": [...], "integrators": [...]}.
+nlohmann::json list_json();
+
 // Subcommands: each registers its options on app and returns the action to run.
 using Action = std::function<int()>;
 Action add_list(CLI::App& app);
@@ -67,5 +70,6 @@ Action add_convergence(CLI::App& app);
 Action add_stability(CLI::App& app);
 Action add_energy(CLI::App& app);
 Action add_report(CLI::App& app);
+Action add_serve(CLI::App& app);
 
 }  // namespace odestudy::app

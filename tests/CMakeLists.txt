@@ -6,6 +6,8 @@ add_executable(odestudy_tests ${ODESTUDY_TEST_SOURCES})
 target_compile_options(odestudy_tests PRIVATE ${ODESTUDY_WARNINGS})
 target_link_libraries(odestudy_tests PRIVATE odestudy::core fmt::fmt nlohmann_json::nlohmann_json
                                              GTest::gtest_main)
+# test_serve.cpp: the server and its drag wrapper live in the command line's library.
+target_link_libraries(odestudy_tests PRIVATE odestudy_cli)
 target_compile_definitions(odestudy_tests PRIVATE
   ODESTUDY_CLI="$<TARGET_FILE:odestudy>"
   ODESTUDY_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
