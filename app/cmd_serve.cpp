@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 #include <pthread.h>
 #include <spawn.h>
+#include <sys/prctl.h>
 
 #include <atomic>
 #include <csignal>
@@ -23,7 +24,7 @@ namespace {
 struct ServeFlags {
   std::string port = "8765", host = "127.0.0.1", web = ODESTUDY_SOURCE_DIR "/web";
   std::string max_sessions = "4", max_particles = "4096";
-  bool open = false;
+  bool open = false, exit_with_parent = false;
 };
 
 std::string url_of(const std::string& host, int port) {
@@ -75,6 +76,8 @@ int serve(const ServeFlags& f) {
   sigaddset(&stop_signals, SIGINT);
   sigaddset(&stop_signals, SIGTERM);
   pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
+  // The parent's end sends SIGTERM, which stops the server as above.
+  if (f.exit_with_parent) ::prctl(PR_SET_PDEATHSIG, SIGTERM);
 
   serve::Server server(o);
   const int port = server.bind();
@@ -107,6 +110,8 @@ Action add_serve(CLI::App& app) {
   cmd->add_option("--port", f->port, "TCP port (default 8765; 0: any free port, printed)");
   cmd->add_option("--host", f->host, "Address to listen on (default 127.0.0.1: this machine only)");
   cmd->add_flag("--open", f->open, "Open the page in the desktop's browser (xdg-open)");
+  cmd->add_flag("--exit-with-parent", f->exit_with_parent,
+                "Stop when the process that started it ends, however it ends (scripts, tests)");
   cmd->add_option("--web", f->web, "The page's folder (default: web/ of the source tree)");
   cmd->add_option("--max-sessions", f->max_sessions,
                   "Simulations at once, one per open page (1..64, default 4)");

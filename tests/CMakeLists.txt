@@ -22,3 +22,22 @@ gtest_discover_tests(odestudy_tests
   TEST_SUFFIX ".slow"
   DISCOVERY_TIMEOUT 60
   PROPERTIES LABELS slow TIMEOUT 1800)
+
+# Browser tests of the page (web/tests/run.mjs; label browser): node runs playwright-core from
+# web/package-lock.json (`npm ci` in web/) driving /usr/bin/chromium headless; each test starts
+# its own `odestudy serve --port 0` and ends it and the browser however it ends. Without
+# web/node_modules they are skipped (exit 77) with the reason; one at a time, as each runs a
+# browser besides the server.
+find_program(ODESTUDY_NODE node)
+foreach(check loads gravity diverges implicit drag screenshot bad-value)
+  if(ODESTUDY_NODE)
+    add_test(NAME Browser.${check}
+             COMMAND ${ODESTUDY_NODE} ${PROJECT_SOURCE_DIR}/web/tests/run.mjs ${check}
+                     --cli $<TARGET_FILE:odestudy> --out ${CMAKE_CURRENT_BINARY_DIR}/browser)
+  else()
+    add_test(NAME Browser.${check}
+             COMMAND sh -c "echo 'SKIPPED: node is not installed (scripts/setup-deps.sh installs it)'; exit 77")
+  endif()
+  set_tests_properties(Browser.${check} PROPERTIES
+    LABELS browser SKIP_RETURN_CODE 77 TIMEOUT 300 RESOURCE_LOCK browser)
+endforeach()

@@ -257,6 +257,11 @@ Server::Server(ServerOptions options) : impl_(std::make_unique<Impl>(std::move(o
   const int threads = static_cast<int>(impl_->options.limits.max_sessions) + kSpareThreads;
   impl_->http.new_task_queue = [threads] { return new httplib::ThreadPool(threads); };
   impl_->http.set_keep_alive_timeout(2);
+  // A JavaScript MIME type that httplib does not compress: it would brotli three.js (2 MB) at
+  // quality 11 for every page load, 12 s here, where sending it over loopback takes a
+  // millisecond. (Any JavaScript MIME type serves for module scripts.)
+  for (const char* ext : {"js", "mjs"})
+    impl_->http.set_file_extension_and_mimetype_mapping(ext, "application/x-javascript");
   if (!impl_->http.set_mount_point("/", impl_->options.web_dir))
     throw UsageError(fmt::format("--web: '{}' is not a directory", impl_->options.web_dir));
   impl_->routes();

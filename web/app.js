@@ -1,0 +1,722 @@
+// The page of odestudy serve: one session on the server (its own problem, integrator and
+// thread), its scenes and frames over Server-Sent Events, the controls as JSON requests.
+// Everything numerical (status, energy, h_max, cost) is the engine's own; the page only draws
+// and words it. The drawing knows nothing of cloth: particles, a triangle list, springs, pins
+// and an obstacle, as the server describes them (app/serve/scene.hpp).
+import * as THREE from 'three';
+import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
+
+const $ = (id) => document.getElementById(id);
+
+// ------------------------------------------------------------------------------------------
+// Words and numbers.
+
+const METHOD_NAMES = {
+  'explicit-euler': 'explicit Euler',
+  'symplectic-euler': 'symplectic Euler',
+  'implicit-euler': 'implicit Euler',
+  'implicit-euler-cg': 'implicit Euler with CG',
+  'implicit-midpoint': 'implicit midpoint',
+  'baraff-witkin': 'Baraff-Witkin',
+  'velocity-verlet': 'velocity Verlet',
+  'verlet': 'Verlet',
+  'verlet-constrained': 'Verlet with constraints',
+  'rk4': 'RK4',
+  'midpoint': 'the midpoint rule',
+  'heun': "Heun's method",
+};
+const methodName = (name) => METHOD_NAMES[name] ?? name;
+
+// A number as a person writes it: 1.9e-4, 0.0148, 3550.
+function num(x, digits = 2) {
+  if (x === null || x === undefined || !Number.isFinite(x)) return '–';
+  if (x === 0) return '0';
+  const e = Math.floor(Math.log10(Math.abs(x)));
+  if (e < -3 || e > 5) {
+    let m = (x / 10 ** e).toFixed(digits - 1);
+    if (m.includes('.')) m = m.replace(/0+$/, '').replace(/\.$/, '');
+    return `${m}e${e}`;
+  }
+  return String(Number(x.toPrecision(digits)));
+}
+
+// ------------------------------------------------------------------------------------------
+// State.
+
+const state = {
+  session: null,
+  problems: [],
+  integrators: [],
+  scene: null,
+  frame: null,
+  fresh: false, // a frame not drawn yet
+  received: 0,
+  shown: 0,
+  shownTimes: [],
+  rafTimes: [],
+  sceneWaiters: [],
+  energy: [],
+  cg: [],
+  energyScale: null,
+  errors: [],
+};
+
+// ------------------------------------------------------------------------------------------
+// The server.
+
+async function request(method, path, body) {
+  const init = { method, headers: {} };
+  if (body !== undefined) {
+    init.body = JSON.stringify(body);
+    init.headers['Content-Type'] = 'application/json';
+  }
+  const res = await fetch(path, init);
+  let json = null;
+  try {
+    json = await res.json();
+  } catch {
+    json = { error: `${method} ${path}: HTTP ${res.status} without a JSON body` };
+  }
+  return { ok: res.ok, status: res.status, json };
+}
+
+function showError(message) {
+  const box = $('error');
+  box.textContent = message;
+  box.hidden = false;
+}
+
+function clearError() {
+  $('error').hidden = true;
+  $('error').textContent = '';
+}
+
+// Sends a control; the server's one-line message appears when it refuses it.
+async function control(c) {
+  if (!state.session) return false;
+  state.controlSentAt = performance.now();
+  const r = await request('POST', '/api/control', { session: state.session, ...c });
+  if (r.ok) {
+    clearError();
+  } else {
+    showError(r.json.error);
+  }
+  return r.ok;
+}
+
+function nextScene() {
+  return new Promise((resolve) => state.sceneWaiters.push(resolve));
+}
+
+// ------------------------------------------------------------------------------------------
+// three.js: the view.
+
+const view = $('view');
+const renderer = new THREE.WebGLRenderer({ antialias: true });
+renderer.setPixelRatio(window.devicePixelRatio);
+view.appendChild(renderer.domElement);
+
+const scene3 = new THREE.Scene();
+scene3.background = new THREE.Color(0x1d2027);
+const camera = new THREE.PerspectiveCamera(40, 1, 0.01, 100);
+camera.up.set(0, 0, 1); // gravity points along -z
+scene3.add(new THREE.HemisphereLight(0xffffff, 0x404850, 1.6));
+const sun = new THREE.DirectionalLight(0xffffff, 1.8);
+sun.position.set(2, -3, 4);
+scene3.add(sun);
+
+const world = new THREE.Group();
+scene3.add(world);
+let drawn = null; // what the current scene draws
+
+// The drag listener comes before OrbitControls' own, so that a press on a particle can turn
+// the controls off before they see it.
+renderer.domElement.addEventListener('pointerdown', onPointerDown);
+const orbit = new OrbitControls(camera, renderer.domElement);
+orbit.enableDamping = false;
+
+function resize() {
+  const w = view.clientWidth, h = view.clientHeight;
+  renderer.setSize(w, h);
+  camera.aspect = w / Math.max(1, h);
+  camera.updateProjectionMatrix();
+}
+window.addEventListener('resize', resize);
+resize();
+
+function disposeDrawn() {
+  if (!drawn) return;
+  world.clear();
+  for (const o of drawn.disposables) o.dispose();
+  drawn = null;
+}
+
+function buildDrawing(g) {
+  disposeDrawn();
+  const n = g.particles;
+  const positions = new Float32Array(3 * n);
+  const attribute = new THREE.BufferAttribute(positions, 3).setUsage(THREE.DynamicDrawUsage);
+  const disposables = [];
+  const keep = (o) => (disposables.push(o), o);
+
+  const surface = keep(new THREE.BufferGeometry());
+  surface.setAttribute('position', attribute);
+  let mesh = null;
+  if (g.triangles.length > 0) {
+    surface.setIndex(g.triangles);
+    const material = keep(new THREE.MeshStandardMaterial({
+      color: 0xd8c9a3, side: THREE.DoubleSide, roughness: 0.85, metalness: 0.0,
+    }));
+    mesh = new THREE.Mesh(surface, material);
+    world.add(mesh);
+  }
+  const points = new THREE.Points(surface,
+    keep(new THREE.PointsMaterial({ color: 0x9ec5ff, size: 4, sizeAttenuation: false })));
+  world.add(points);
+
+  const springGeometry = keep(new THREE.BufferGeometry());
+  springGeometry.setAttribute('position', attribute);
+  springGeometry.setIndex(g.springs);
+  const springs = new THREE.LineSegments(springGeometry,
+    keep(new THREE.LineBasicMaterial({ color: 0x6f8fbf, transparent: true, opacity: 0.55 })));
+  world.add(springs);
+
+  const pinGeometry = keep(new THREE.SphereGeometry(1, 16, 12));
+  const pins = new THREE.InstancedMesh(pinGeometry,
+    keep(new THREE.MeshStandardMaterial({ color: 0xd03a2f })), Math.max(1, g.pinned.length));
+  pins.count = g.pinned.length;
+  world.add(pins);
+
+  const obstacleMaterial = keep(new THREE.MeshStandardMaterial({
+    color: 0x7d8a99, roughness: 0.6, transparent: true, opacity: 0.85,
+  }));
+  const o = g.obstacle;
+  if (o.shape === 'sphere') {
+    const s = new THREE.Mesh(keep(new THREE.SphereGeometry(o.radius, 48, 24)), obstacleMaterial);
+    s.position.fromArray(o.center);
+    world.add(s);
+  } else if (o.shape === 'plane') {
+    const p = new THREE.Mesh(keep(new THREE.PlaneGeometry(6, 6)), obstacleMaterial);
+    const normal = new THREE.Vector3().fromArray(o.normal);
+    p.quaternion.setFromUnitVectors(new THREE.Vector3(0, 0, 1), normal);
+    p.position.copy(normal.multiplyScalar(o.offset));
+    world.add(p);
+  }
+
+  const dragLine = new THREE.Line(keep(new THREE.BufferGeometry()),
+    keep(new THREE.LineBasicMaterial({ color: 0xffd54a })));
+  dragLine.geometry.setAttribute('position',
+    new THREE.BufferAttribute(new Float32Array(6), 3).setUsage(THREE.DynamicDrawUsage));
+  dragLine.visible = false;
+  world.add(dragLine);
+
+  drawn = {
+    n, positions, attribute, surface, mesh, points, springs, pins, dragLine, disposables,
+    pinned: new Set(g.pinned), pinList: g.pinned, framed: false, size: 1,
+  };
+  applyDisplay();
+}
+
+function applyDisplay() {
+  if (!drawn) return;
+  const hasMesh = drawn.mesh !== null;
+  if (drawn.mesh) drawn.mesh.visible = $('show-mesh').checked;
+  drawn.springs.visible = $('show-springs').checked || (!hasMesh && drawn.n < 64);
+  drawn.points.visible = $('show-points').checked || !hasMesh;
+}
+for (const id of ['show-mesh', 'show-springs', 'show-points'])
+  $(id).addEventListener('change', applyDisplay);
+
+function decodePositions(base64, into) {
+  const bytes = Uint8Array.from(atob(base64), (c) => c.charCodeAt(0));
+  into.set(new Float32Array(bytes.buffer));
+}
+
+// Frames the camera on the particles' bounding box (once per scene).
+function frameView() {
+  const box = new THREE.Box3().setFromBufferAttribute(drawn.attribute);
+  const center = box.getCenter(new THREE.Vector3());
+  const size = Math.max(box.getSize(new THREE.Vector3()).length(), 1e-3);
+  drawn.size = size;
+  camera.position.copy(center).add(new THREE.Vector3(0.35, -1.6, 0.5).multiplyScalar(size));
+  camera.near = size / 100;
+  camera.far = size * 100;
+  camera.updateProjectionMatrix();
+  orbit.target.copy(center).add(new THREE.Vector3(0, 0, -0.3 * size));
+  orbit.update();
+  drawn.framed = true;
+}
+
+const pinMatrix = new THREE.Matrix4();
+function drawFrame(f) {
+  decodePositions(f.positions, drawn.positions);
+  drawn.attribute.needsUpdate = true;
+  if (drawn.mesh) drawn.surface.computeVertexNormals();
+  drawn.surface.computeBoundingSphere();
+  if (!drawn.framed) frameView();
+  const r = drawn.size * 0.012;
+  drawn.pinList.forEach((p, k) => {
+    pinMatrix.makeScale(r, r, r).setPosition(
+      drawn.positions[3 * p], drawn.positions[3 * p + 1], drawn.positions[3 * p + 2]);
+    drawn.pins.setMatrixAt(k, pinMatrix);
+  });
+  drawn.pins.instanceMatrix.needsUpdate = true;
+  const line = drawn.dragLine;
+  if (f.drag) {
+    const a = line.geometry.getAttribute('position');
+    const p = f.drag.particle;
+    a.array.set([drawn.positions[3 * p], drawn.positions[3 * p + 1], drawn.positions[3 * p + 2],
+      ...f.drag.target]);
+    a.needsUpdate = true;
+    line.visible = true;
+  } else {
+    line.visible = false;
+  }
+}
+
+// Draws when there is something new: a frame, a turned view, a new size (a paused or diverged
+// session costs nothing to show).
+let viewChanged = true;
+orbit.addEventListener('change', () => { viewChanged = true; });
+window.addEventListener('resize', () => { viewChanged = true; });
+
+function animate(now) {
+  requestAnimationFrame(animate);
+  state.rafTimes.push(now);
+  if (state.fresh && drawn && state.frame) {
+    drawFrame(state.frame);
+    state.fresh = false;
+    state.shown += 1;
+    state.shownTimes.push(now);
+    viewChanged = true;
+  }
+  while (state.shownTimes.length && now - state.shownTimes[0] > 1000) state.shownTimes.shift();
+  while (state.rafTimes.length && now - state.rafTimes[0] > 1000) state.rafTimes.shift();
+  if (viewChanged) renderer.render(scene3, camera);
+  viewChanged = false;
+}
+
+// ------------------------------------------------------------------------------------------
+// Dragging a particle: a press near a free particle holds it at the point under the mouse on
+// the plane through it facing the camera; the server adds the spring (app/serve/drag.hpp).
+
+const drag = { particle: null, plane: new THREE.Plane(), sending: false, pending: null };
+
+// The particle's position on the page, in CSS pixels (also used by the browser tests).
+function particleScreen(p) {
+  const rect = renderer.domElement.getBoundingClientRect();
+  const v = new THREE.Vector3(
+    drawn.positions[3 * p], drawn.positions[3 * p + 1], drawn.positions[3 * p + 2]).project(camera);
+  return { x: rect.left + (v.x + 1) / 2 * rect.width, y: rect.top + (1 - v.y) / 2 * rect.height };
+}
+
+// Of the free particles within 12 pixels of the pointer, the one nearest the camera.
+function pick(event) {
+  if (!drawn) return null;
+  const rect = renderer.domElement.getBoundingClientRect();
+  const v = new THREE.Vector3();
+  let best = null, bestDepth = Infinity;
+  for (let p = 0; p < drawn.n; ++p) {
+    if (drawn.pinned.has(p)) continue;
+    v.set(drawn.positions[3 * p], drawn.positions[3 * p + 1], drawn.positions[3 * p + 2])
+      .project(camera);
+    const x = rect.left + (v.x + 1) / 2 * rect.width, y = rect.top + (1 - v.y) / 2 * rect.height;
+    if (Math.hypot(x - event.clientX, y - event.clientY) < 12 && v.z < bestDepth) {
+      best = p;
+      bestDepth = v.z;
+    }
+  }
+  return best;
+}
+
+function pointerRay(event) {
+  const rect = renderer.domElement.getBoundingClientRect();
+  const ndc = new THREE.Vector2(
+    ((event.clientX - rect.left) / rect.width) * 2 - 1,
+    -((event.clientY - rect.top) / rect.height) * 2 + 1);
+  const ray = new THREE.Raycaster();
+  ray.setFromCamera(ndc, camera);
+  return ray.ray;
+}
+
+// One drag request in flight at a time; the newest target waits for it.
+async function sendDrag(target) {
+  drag.pending = target;
+  if (drag.sending) return;
+  drag.sending = true;
+  while (drag.pending !== undefined) {
+    const t = drag.pending;
+    drag.pending = undefined;
+    await control({ drag: t === null ? null : { particle: drag.particle, target: t } });
+  }
+  drag.sending = false;
+}
+
+function onPointerDown(event) {
+  if (event.button !== 0 || !state.frame || state.frame.status !== 'ok') return;
+  const p = pick(event);
+  if (p === null) return;
+  orbit.enabled = false;
+  drag.particle = p;
+  const x = new THREE.Vector3(
+    drawn.positions[3 * p], drawn.positions[3 * p + 1], drawn.positions[3 * p + 2]);
+  drag.plane.setFromNormalAndCoplanarPoint(camera.getWorldDirection(new THREE.Vector3()), x);
+  renderer.domElement.setPointerCapture(event.pointerId);
+  sendDrag(x.toArray());
+  event.preventDefault();
+}
+
+renderer.domElement.addEventListener('pointermove', (event) => {
+  if (drag.particle === null) return;
+  const hit = pointerRay(event).intersectPlane(drag.plane, new THREE.Vector3());
+  if (hit) sendDrag(hit.toArray());
+});
+
+function endDrag() {
+  if (drag.particle === null) return;
+  sendDrag(null);
+  drag.particle = null;
+  orbit.enabled = true;
+}
+renderer.domElement.addEventListener('pointerup', endDrag);
+renderer.domElement.addEventListener('pointercancel', endDrag);
+
+// ------------------------------------------------------------------------------------------
+// The panel.
+
+const H_MIN = -6, H_MAX = -1; // log10 range of the h slider
+
+// Parameters with a slider of their own, where a problem has them (log scale: [lo, hi]).
+const QUICK = [
+  { name: 'n', kind: 'int', lo: 2, hi: 64 },
+  { name: 'ks_structural', kind: 'log', lo: 1e1, hi: 1e6, label: 'stiffness' },
+  { name: 'kd', kind: 'log', lo: 1e-3, hi: 1e2, label: 'damping' },
+];
+
+function parameterInput(name, value, accepted, onChange) {
+  const label = document.createElement('label');
+  label.title = `accepted: ${accepted ?? ''}`;
+  label.append(document.createTextNode(name));
+  let input;
+  const choices = /^one of (.*)$/.exec(accepted ?? '');
+  if (typeof value === 'boolean') {
+    input = document.createElement('input');
+    input.type = 'checkbox';
+    input.checked = value;
+    input.addEventListener('change', () => onChange(input.checked));
+  } else if (choices) {
+    input = document.createElement('select');
+    for (const c of choices[1].split(', ')) input.add(new Option(c, c));
+    input.value = value;
+    input.addEventListener('change', () => onChange(input.value));
+  } else {
+    input = document.createElement('input');
+    input.type = 'text';
+    input.value = String(value);
+    input.addEventListener('change', () => onChange(input.value));
+  }
+  input.dataset.name = name;
+  label.append(input);
+  return label;
+}
+
+function fillParameters(sc) {
+  const entry = state.problems.find((p) => p.name === sc.problem);
+  const params = $('params');
+  params.replaceChildren();
+  for (const [name, value] of Object.entries(sc.set)) {
+    params.append(parameterInput(name, value, entry?.accepted?.[name],
+      (v) => control({ set: { [name]: v } })));
+  }
+  const quick = $('quick-params');
+  quick.replaceChildren();
+  for (const q of QUICK) {
+    if (!(q.name in sc.set)) continue;
+    const row = document.createElement('div');
+    row.className = 'quick';
+    const name = document.createElement('span');
+    name.className = 'name';
+    name.textContent = q.label ?? q.name;
+    const slider = document.createElement('input');
+    slider.type = 'range';
+    slider.id = `quick-${q.name}`;
+    const text = document.createElement('input');
+    text.className = 'num';
+    text.id = `quick-${q.name}-text`;
+    text.value = String(sc.set[q.name]);
+    if (q.kind === 'log') {
+      slider.min = Math.log10(q.lo);
+      slider.max = Math.log10(q.hi);
+      slider.step = 0.01;
+      slider.value = Math.log10(Math.max(q.lo, sc.set[q.name]));
+    } else {
+      slider.min = q.lo;
+      slider.max = q.hi;
+      slider.step = 1;
+      slider.value = sc.set[q.name];
+    }
+    const fromSlider = () => (q.kind === 'log' ? num(10 ** Number(slider.value), 3) : slider.value);
+    slider.addEventListener('input', () => { text.value = fromSlider(); });
+    slider.addEventListener('change', () => control({ set: { [q.name]: fromSlider() } }));
+    text.addEventListener('change', () => control({ set: { [q.name]: text.value } }));
+    row.append(name, slider, text);
+    quick.append(row);
+  }
+}
+
+function fillOptions(sc) {
+  const options = $('options');
+  options.replaceChildren();
+  for (const [name, value] of Object.entries(sc.opt)) {
+    options.append(parameterInput(name, value, undefined, (v) => control({ opt: { [name]: v } })));
+  }
+  if (options.children.length === 0) options.textContent = 'none';
+}
+
+function setH(h) {
+  $('h').value = Math.log10(h);
+  $('h-text').value = num(h, 3);
+}
+
+function placeHmax(sc) {
+  const mark = $('hmax-mark');
+  const text = $('hmax');
+  if (sc.h_max) {
+    const x = (Math.log10(sc.h_max) - H_MIN) / (H_MAX - H_MIN);
+    mark.style.left = `calc(${(100 * Math.min(Math.max(x, 0), 1)).toFixed(2)}% - 1px)`;
+    mark.style.display = 'block';
+    text.textContent = `predicted h_max = ${num(sc.h_max, 3)} for ${methodName(sc.integrator)} ` +
+      `(${sc.h_max_basis})`;
+  } else {
+    mark.style.display = 'none';
+    text.textContent = sc.h_max_unconditional
+      ? `${methodName(sc.integrator)}: no step limit (${sc.h_max_basis})`
+      : `no predicted h_max: ${sc.h_max_basis}`;
+  }
+}
+
+function onScene(sc) {
+  const sameGeometry = state.scene && drawn && state.scene.problem === sc.problem &&
+    drawn.n === sc.geometry.particles &&
+    JSON.stringify(state.scene.geometry) === JSON.stringify(sc.geometry);
+  state.scene = sc;
+  if (!sameGeometry) buildDrawing(sc.geometry);
+  $('problem').value = sc.problem;
+  $('integrator').value = sc.integrator;
+  fillParameters(sc);
+  fillOptions(sc);
+  setH(sc.dt);
+  placeHmax(sc);
+  state.energy = [];
+  state.cg = [];
+  state.energyScale = null;
+  for (const resolve of state.sceneWaiters.splice(0)) resolve(sc);
+}
+
+// The status line in words, from the frame and the scene's predicted limits.
+function statusWords(f, sc) {
+  const limitOf = (method) => sc.limits?.[method] ?? {};
+  const against = (h, method) => {
+    const l = limitOf(method);
+    if (l.h_max) {
+      return `h = ${num(h, 3)} is ${h > l.h_max ? 'above' : 'below'} the limit ${num(l.h_max)} ` +
+        `for ${methodName(method)}`;
+    }
+    if (l.unconditional) return `h = ${num(h)}; ${methodName(method)} has no step limit here`;
+    return `h = ${num(h)}; no predicted limit for ${methodName(method)}`;
+  };
+  if (f.status === 'diverged' && f.diverged_at) {
+    const l = limitOf(f.stopped.integrator);
+    // Below the predicted limit: the prediction is the fastest mode's alone (scene.hpp).
+    const why = l.h_max && f.stopped.h <= l.h_max
+      ? `; the limit is predicted from the fastest mode alone, and other modes went unstable`
+      : '';
+    return `diverged at step ${f.diverged_at.step}, t = ${num(f.diverged_at.t, 3)}: ` +
+      `${against(f.stopped.h, f.stopped.integrator)}${why} (Reset to start again)`;
+  }
+  if (f.status !== 'ok') return `${f.status}: ${f.message} (Reset to start again)`;
+  const what = f.paused ? 'paused' : 'running';
+  return `${what} at t = ${num(f.t, 3)} s (step ${f.step}): ${against(f.h, f.integrator)}`;
+}
+
+function onFrame(f) {
+  const sc = state.scene;
+  if (!sc || f.scene !== sc.scene) return;
+  if (f.status !== 'ok' && state.frame?.status === 'ok') state.stoppedAt = performance.now();
+  state.frame = f;
+  state.fresh = true;
+  state.received += 1;
+  const status = $('status');
+  status.textContent = statusWords(f, sc);
+  status.className = `status ${f.status}`;
+  $('engine-message').textContent = f.message;
+  $('pause').textContent = f.paused ? 'Run' : 'Pause';
+  $('realtime').checked = f.realtime;
+  if (document.activeElement !== $('substeps')) $('substeps').value = f.substeps;
+  $('r-t').textContent = `${num(f.t, 4)} s, step ${f.step}`;
+  $('r-energy').textContent = f.energy === null ? 'n/a'
+    : `${num(f.energy, 4)} J (at the start ${num(f.energy0, 4)} J)`;
+  const c = f.cost;
+  if (c.steps > 0) {
+    $('r-cost').textContent = `${num(c.rhs_per_step, 3)} force evaluations, ` +
+      `${num(c.cg_per_step, 3)} CG iterations, ${num(c.seconds_per_step * 1e6, 3)} µs ` +
+      `(${c.steps} steps a frame)`;
+  }
+  $('r-wall').textContent = f.wall_per_sim_second === null ? '–'
+    : `${num(f.wall_per_sim_second, 3)} s (compute ${num(f.compute_per_sim_second, 2)} s)`;
+  $('r-fps').textContent = `server ${num(f.fps, 3)}, shown ${state.shownTimes.length}`;
+  if (c.steps > 0 && f.energy !== null) {
+    state.energy.push([f.t, f.energy]);
+    state.cg.push([f.t, c.cg_per_step]);
+    if (state.energy.length > 600) state.energy.shift();
+    if (state.cg.length > 600) state.cg.shift();
+  }
+}
+
+// ------------------------------------------------------------------------------------------
+// Plots: energy (log |E| once it has grown a hundredfold past its first half second) and CG
+// iterations per step.
+
+function plot(canvas, series, { log = false, color = '#2f5fb3' } = {}) {
+  const ctx = canvas.getContext('2d');
+  const w = canvas.width, h = canvas.height;
+  ctx.clearRect(0, 0, w, h);
+  if (series.length < 2) return null;
+  const ys = series.map(([, y]) => (log ? Math.log10(Math.max(Math.abs(y), 1e-300)) : y));
+  const x0 = series[0][0], x1 = series[series.length - 1][0];
+  let lo = Math.min(...ys), hi = Math.max(...ys);
+  if (hi - lo < 1e-12 * Math.max(1, Math.abs(hi))) { lo -= 1; hi += 1; }
+  ctx.strokeStyle = color;
+  ctx.lineWidth = 1.5;
+  ctx.beginPath();
+  series.forEach(([x], i) => {
+    const px = ((x - x0) / Math.max(x1 - x0, 1e-300)) * (w - 4) + 2;
+    const py = h - 3 - ((ys[i] - lo) / (hi - lo)) * (h - 6);
+    if (i === 0) ctx.moveTo(px, py); else ctx.lineTo(px, py);
+  });
+  ctx.stroke();
+  ctx.fillStyle = '#5b636e';
+  ctx.font = '10px system-ui';
+  const label = (v) => (log ? `1e${v.toFixed(1)}` : num(v, 3));
+  ctx.fillText(label(hi), 3, 10);
+  ctx.fillText(label(lo), 3, h - 4);
+  return { lo, hi };
+}
+
+function drawPlots() {
+  const e = state.energy;
+  if (e.length > 0 && state.energyScale === null && e[e.length - 1][0] - e[0][0] >= 0.5) {
+    state.energyScale = Math.max(...e.map(([, y]) => Math.abs(y)), 1e-12);
+  }
+  const grown = state.energyScale !== null &&
+    Math.max(...e.map(([, y]) => Math.abs(y))) > 100 * state.energyScale;
+  plot($('energy-plot'), e, { log: grown, color: grown ? '#b3261e' : '#2f5fb3' });
+  $('energy-scale').textContent = grown ? '(log |E|: it has grown)' : '(J, linear)';
+  plot($('cg-plot'), state.cg, { color: '#1b7f3b' });
+}
+setInterval(drawPlots, 100);
+
+// ------------------------------------------------------------------------------------------
+// Presets: the report's teaching runs on the 32 x 32 cloth, each step from the scene's
+// predicted limits.
+
+const PRESETS = [
+  { label: "Explicit Euler at the notes' step (h = 1e-3 s)", integrator: 'explicit-euler',
+    dt: () => 1e-3 },
+  { label: 'Symplectic Euler just below its limit (0.95 h_max)', integrator: 'symplectic-euler',
+    dt: (l) => 0.95 * l['symplectic-euler'].h_max },
+  { label: 'Symplectic Euler just above its limit (1.05 h_max)', integrator: 'symplectic-euler',
+    dt: (l) => 1.05 * l['symplectic-euler'].h_max },
+  { label: 'Implicit Euler with CG at 10× the limit (see the damping)',
+    integrator: 'implicit-euler-cg', dt: (l) => 10 * l['symplectic-euler'].h_max },
+];
+
+async function applyPreset(p) {
+  const arrived = nextScene();
+  if (!(await control({ problem: 'cloth', set: { n: 32 }, reset: true, paused: false }))) return;
+  const sc = await arrived;
+  await control({ integrator: p.integrator, dt: Number(p.dt(sc.limits).toPrecision(3)),
+    reset: true, realtime: true });
+}
+
+// ------------------------------------------------------------------------------------------
+// Wiring.
+
+function wire() {
+  $('problem').addEventListener('change', () => control({ problem: $('problem').value }));
+  $('integrator').addEventListener('change',
+    () => control({ integrator: $('integrator').value }));
+  $('h').addEventListener('input', () => { $('h-text').value = num(10 ** Number($('h').value), 3); });
+  $('h').addEventListener('change', () => control({ dt: $('h-text').value }));
+  $('h-text').addEventListener('change', () => control({ dt: $('h-text').value }));
+  $('realtime').addEventListener('change', () => control({ realtime: $('realtime').checked }));
+  $('substeps').addEventListener('change', () => control({ substeps: $('substeps').value }));
+  const togglePause = () => control({ paused: !(state.frame?.paused) });
+  $('pause').addEventListener('click', togglePause);
+  // Space pauses and runs (also while a particle is held).
+  window.addEventListener('keydown', (event) => {
+    if (event.code !== 'Space' || event.target.closest?.('input, select, button')) return;
+    event.preventDefault();
+    togglePause();
+  });
+  $('step').addEventListener('click', () => control({ step: $('substeps').value }));
+  $('reset').addEventListener('click', () => control({ reset: true }));
+  const presets = $('presets');
+  for (const p of PRESETS) {
+    const b = document.createElement('button');
+    b.textContent = p.label;
+    b.addEventListener('click', () => applyPreset(p));
+    presets.append(b);
+  }
+}
+
+async function start() {
+  wire();
+  requestAnimationFrame(animate);
+  const [problems, integrators] = await Promise.all([
+    request('GET', '/api/problems'), request('GET', '/api/integrators')]);
+  state.problems = problems.json;
+  state.integrators = integrators.json;
+  for (const p of state.problems) {
+    if (p.kind === 'mechanical') $('problem').add(new Option(p.name, p.name));
+  }
+  for (const m of state.integrators) $('integrator').add(new Option(m.name, m.name));
+
+  const r = await request('POST', '/api/session', {});
+  if (!r.ok) {
+    $('status').textContent = r.json.error;
+    $('status').className = 'status failed';
+    return;
+  }
+  state.session = r.json.session;
+  const events = new EventSource(`/api/stream?session=${encodeURIComponent(state.session)}`);
+  events.addEventListener('scene', (e) => onScene(JSON.parse(e.data)));
+  events.addEventListener('frame', (e) => onFrame(JSON.parse(e.data)));
+  events.addEventListener('error', () => {
+    // The session ends with its stream: no reconnecting to a freed session.
+    events.close();
+    $('status').textContent = 'the server closed this session (stopped?); reload the page';
+    $('status').className = 'status failed';
+  });
+  window.addEventListener('pagehide', () => {
+    navigator.sendBeacon('/api/close', JSON.stringify({ session: state.session }));
+  });
+}
+
+// For the browser tests (web/tests/run.mjs) and the curious: read-only views of the state.
+window.__odestudy = {
+  get session() { return state.session; },
+  get scene() { return state.scene; },
+  get frame() { return state.frame; },
+  get received() { return state.received; },
+  get shown() { return state.shown; },
+  get shownPerSecond() { return state.shownTimes.length; },
+  get animationFramesPerSecond() { return state.rafTimes.length; },
+  // performance.now() of the last control sent, and of the first frame of a stopped run.
+  get controlSentAt() { return state.controlSentAt; },
+  get stoppedAt() { return state.stoppedAt; },
+  positions: () => (drawn ? Array.from(drawn.positions) : []),
+  particleScreen,
+};
+
+start();

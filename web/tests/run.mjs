@@ -1,0 +1,423 @@
+// Browser tests of the odestudy serve page. Each check starts its own `odestudy serve --port 0`
+// and its own headless Chromium (Debian's /usr/bin/chromium, driven by playwright-core from
+// web/package-lock.json, with a fresh profile), and ends both however it ends: passed, failed,
+// thrown, interrupted or out of time.
+//
+//   node web/tests/run.mjs CHECK [--cli PATH] [--out DIR] [--screenshot FILE] [--seconds S]
+//
+// Checks (ctest runs each as Browser.CHECK, label browser):
+//   loads       the page loads with no console error, frames arrive, the status is the engine's
+//   gravity     the cloth moves under gravity after Reset (its mean height falls)
+//   diverges    explicit Euler at twice its predicted limit shows "diverged" within a second
+//   implicit    implicit Euler with CG at that step stays ok while time advances
+//   drag        a particle pulled with the mouse follows the pointer's target
+//   screenshot  the view is not blank (its pixels differ from the background); saves the page
+//   bad-value   an out-of-range value shows the server's message, the command line's own, and
+//               the session goes on
+// and, not a pass/fail check:
+//   fps         measures the frames the page shows per second (cloth n = 32, symplectic Euler,
+//               real time) over --seconds (default 10) and prints them as JSON
+//
+// Exit code 0 passed, 1 failed, 77 skipped (web/node_modules absent: run `npm ci` in web/).
+import { spawn, spawnSync } from 'node:child_process';
+import fs from 'node:fs';
+import os from 'node:os';
+import path from 'node:path';
+import { fileURLToPath } from 'node:url';
+
+const here = path.dirname(fileURLToPath(import.meta.url));
+const web = path.resolve(here, '..');
+const root = path.resolve(web, '..');
+
+const argv = process.argv.slice(2);
+const check = argv[0];
+const option = (name, fallback) => {
+  const i = argv.indexOf(name);
+  return i >= 0 && i + 1 < argv.length ? argv[i + 1] : fallback;
+};
+const cli = option('--cli', path.join(root, 'build/release/app/odestudy'));
+const outDir = option('--out', path.join(os.tmpdir(), 'odestudy-browser'));
+const chromiumPath = option('--chromium', '/usr/bin/chromium');
+
+const SKIP = 77;
+for (const needed of ['node_modules/playwright-core', 'node_modules/three/build/three.module.js']) {
+  if (!fs.existsSync(path.join(web, needed))) {
+    console.log(`SKIPPED browser test ${check}: ${path.join(web, needed)} is absent; ` +
+      `run \`npm ci\` in ${web} (scripts/setup-deps.sh does)`);
+    process.exit(SKIP);
+  }
+}
+const { chromium } = await import('playwright-core');
+
+// ------------------------------------------------------------------------------------------
+// Everything started here is ended on every way out.
+
+const cleanups = [];
+function cleanUp() {
+  for (const f of cleanups.splice(0).reverse()) {
+    try {
+      f();
+    } catch {
+      // already gone
+    }
+  }
+}
+process.on('exit', cleanUp);
+for (const signal of ['SIGINT', 'SIGTERM', 'SIGHUP']) {
+  process.on(signal, () => {
+    console.error(`FAIL ${check}: interrupted by ${signal}`);
+    cleanUp();
+    process.exit(1);
+  });
+}
+const fail = (error) => {
+  console.error(`FAIL ${check}: ${error?.stack ?? error}`);
+  cleanUp();
+  process.exit(1);
+};
+process.on('uncaughtException', fail);
+process.on('unhandledRejection', fail);
+// Well inside ctest's timeout, so that the cleanup here runs rather than ctest's kill.
+const LIMIT_SECONDS = check === 'fps' ? 90 + Number(option('--seconds', 10)) : 240;
+const watchdog = setTimeout(() => fail(`no result within ${LIMIT_SECONDS} s`), LIMIT_SECONDS * 1000);
+
+// ------------------------------------------------------------------------------------------
+// The server and the browser.
+
+async function startServer() {
+  // --exit-with-parent: should this process die without its cleanup (SIGKILL), the server
+  // still stops.
+  const child = spawn(cli, ['serve', '--port', '0', '--web', web, '--exit-with-parent'],
+    { stdio: ['ignore', 'pipe', 'pipe'] });
+  cleanups.push(() => child.kill('SIGKILL'));
+  let stderr = '';
+  child.stderr.on('data', (d) => { stderr += d; });
+  const url = await new Promise((resolve, reject) => {
+    let out = '';
+    child.stdout.on('data', (d) => {
+      out += d;
+      const m = /http:\/\/\S+/.exec(out);
+      if (m) resolve(m[0]);
+    });
+    child.on('error', reject);
+    child.on('exit', (code) => reject(new Error(
+      `${cli} serve exited with code ${code} before printing its URL: ${stderr.trim()}`)));
+  });
+  return { child, url, stderr: () => stderr };
+}
+
+// SIGTERM: the server frees its sessions and exits with 0.
+async function stopServer(server) {
+  const exited = new Promise((resolve) => server.child.on('exit', (code) => resolve(code)));
+  server.child.kill('SIGTERM');
+  const code = await Promise.race([exited, sleep(10000).then(() => 'still running')]);
+  if (code !== 0) throw new Error(`odestudy serve after SIGTERM: ${code}`);
+}
+
+async function startBrowser() {
+  const browser = await chromium.launch({
+    executablePath: chromiumPath,
+    headless: true,
+    // As root Chromium needs --no-sandbox; WebGL runs on SwiftShader through ANGLE (no GPU
+    // here: --enable-unsafe-swiftshader allows that fallback, --disable-gpu is not needed);
+    // the rest keeps Chromium off the network, which this machine does not have.
+    args: ['--no-sandbox', '--enable-unsafe-swiftshader', '--use-angle=swiftshader',
+      '--no-first-run', '--disable-background-networking', '--disable-component-update',
+      '--disable-sync', '--disable-default-apps', '--metrics-recording-only'],
+  });
+  cleanups.push(() => browser.process()?.kill('SIGKILL'));
+  return browser;
+}
+
+const sleep = (ms) => new Promise((resolve) => setTimeout(resolve, ms));
+
+function expect(condition, message) {
+  if (!condition) throw new Error(message);
+}
+
+// ------------------------------------------------------------------------------------------
+// The page.
+
+async function openPage(browser, url) {
+  const page = await browser.newPage({ viewport: { width: 1280, height: 760 } });
+  const problems = [];
+  page.on('console', (m) => {
+    if (m.type() !== 'error') return;
+    // Chromium logs every HTTP error response; the bad-value check sends a refused control on
+    // purpose.
+    const refused = check === 'bad-value' && m.location().url.endsWith('/api/control') &&
+      m.text().includes('status of 400');
+    if (!refused) problems.push(`console error: ${m.text()} (${m.location().url})`);
+  });
+  page.on('pageerror', (e) => problems.push(`page error: ${e.message}`));
+  page.on('requestfailed', (r) => {
+    // The event stream is cut when the page goes; anything else failing is a fault.
+    if (!r.url().includes('/api/stream')) problems.push(`request failed: ${r.url()}`);
+  });
+  await page.goto(url);
+  await page.waitForFunction(() => window.__odestudy?.frame?.cost?.steps > 0, null,
+    { timeout: 30000 });
+  return { page, problems };
+}
+
+// The latest frame without its positions, and the page's counters.
+const frame = (page) => page.evaluate(() => {
+  const { positions, ...rest } = window.__odestudy.frame;
+  return { ...rest, received: window.__odestudy.received, shown: window.__odestudy.shown };
+});
+const scene = (page) => page.evaluate(() => window.__odestudy.scene);
+const statusText = (page) => page.locator('#status').textContent();
+const meanHeight = (page) => page.evaluate(() => {
+  const x = window.__odestudy.positions();
+  let z = 0;
+  for (let i = 2; i < x.length; i += 3) z += x[i];
+  return z / (x.length / 3);
+});
+
+async function nextSceneAfter(page, action) {
+  const before = (await scene(page)).scene;
+  await action();
+  await page.waitForFunction((s) => window.__odestudy.scene.scene > s, before, { timeout: 30000 });
+  return scene(page);
+}
+
+async function pressReset(page) {
+  const before = await frame(page);
+  await page.click('#reset');
+  // Time starts again from 0.
+  await page.waitForFunction(([seq, t]) => {
+    const f = window.__odestudy.frame;
+    return f.seq > seq && (f.t < t || f.t === 0) && f.status === 'ok';
+  }, [before.seq, before.t], { timeout: 30000 });
+}
+
+async function setH(page, h) {
+  await page.fill('#h-text', String(h));
+  await page.press('#h-text', 'Enter');
+}
+
+// Through the panel: Pause, the integrator, h from the scene's predicted limits, Reset. Returns
+// the scene of that setup, paused at t = 0.
+async function prepareRun(page, integrator, step) {
+  await page.click('#pause');
+  await page.waitForFunction(() => window.__odestudy.frame.paused, null, { timeout: 30000 });
+  const sc = await nextSceneAfter(page, () => page.selectOption('#integrator', integrator));
+  const h = Number(step(sc.limits).toPrecision(3));
+  await nextSceneAfter(page, () => setH(page, h));
+  await pressReset(page);
+  return scene(page);
+}
+
+// The command line's one-line message for the same bad value.
+function cliMessage(args) {
+  const r = spawnSync(cli, args, { encoding: 'utf8' });
+  expect(r.status === 2, `${cli} ${args.join(' ')}: exit ${r.status}, not 2`);
+  return r.stderr.trim().replace(/^odestudy: error: /, '');
+}
+
+// ------------------------------------------------------------------------------------------
+// The checks.
+
+const checks = {
+  async loads({ page, problems }) {
+    const f = await frame(page);
+    expect(f.status === 'ok', `status ${f.status}`);
+    const status = await statusText(page);
+    expect(/^running at t = /.test(status), `status line: ${status}`);
+    const sc = await scene(page);
+    expect(sc.problem === 'cloth' && sc.geometry.particles === 1024, 'the default 32 x 32 cloth');
+    const hmax = await page.locator('#hmax').textContent();
+    expect(hmax.includes('predicted h_max'), `h_max line: ${hmax}`);
+    // The problem list comes from the server.
+    const listed = await page.$$eval('#problem option', (o) => o.map((x) => x.value));
+    expect(listed.includes('cloth') && listed.includes('damped-spring'), `problems: ${listed}`);
+    await sleep(1000);
+    expect(problems.length === 0, problems.join('\n'));
+    return `status "${status}"`;
+  },
+
+  async gravity({ page }) {
+    await pressReset(page);
+    const z0 = await meanHeight(page);
+    const f0 = await frame(page);
+    await sleep(1500);
+    const z1 = await meanHeight(page);
+    const f1 = await frame(page);
+    expect(f1.received - f0.received >= 20, `${f1.received - f0.received} frames in 1.5 s`);
+    expect(f1.t > f0.t, `t from ${f0.t} to ${f1.t}`);
+    // Pinned at two corners, the cloth falls: its mean height drops by decimetres.
+    expect(z1 < z0 - 0.05, `mean height from ${z0} to ${z1}`);
+    return `mean height ${z0.toFixed(3)} -> ${z1.toFixed(3)} m over t ${f0.t.toFixed(3)} -> ` +
+      `${f1.t.toFixed(3)} s, ${f1.received - f0.received} frames`;
+  },
+
+  async diverges({ page }) {
+    // Paused: explicit Euler, h twice its predicted limit, from rest; then Run.
+    const sc = await prepareRun(page, 'explicit-euler', (l) => 2 * l['explicit-euler'].h_max);
+    await page.click('#pause');
+    await page.waitForFunction(() => document.getElementById('status').textContent
+      .startsWith('diverged'), null, { timeout: 30000 });
+    // On the page's own clock: from sending Run to showing the diverged frame.
+    const latency = await page.evaluate(() =>
+      window.__odestudy.stoppedAt - window.__odestudy.controlSentAt);
+    const status = await statusText(page);
+    expect(latency <= 1000, `diverged shown ${latency.toFixed(0)} ms after Run`);
+    expect(status.includes('above the limit'), status);
+    await sleep(1000);
+    expect((await statusText(page)).startsWith('diverged'), 'it stays diverged');
+    return `h = ${sc.dt}: shown ${latency.toFixed(0)} ms after Run: "${status}"`;
+  },
+
+  async implicit({ page }) {
+    // The same step with implicit Euler and CG.
+    const sc = await prepareRun(page, 'implicit-euler-cg', (l) => 2 * l['explicit-euler'].h_max);
+    await page.click('#pause');
+    await page.waitForFunction(() => !window.__odestudy.frame.paused, null, { timeout: 30000 });
+    const f0 = await frame(page);
+    await sleep(2000);
+    const f1 = await frame(page);
+    expect(f1.status === 'ok' && f1.h === sc.dt, `${f1.status} at h = ${f1.h}: ${f1.message}`);
+    expect(f1.t > f0.t, `t from ${f0.t} to ${f1.t}`);
+    expect(f1.cost.cg_per_step > 0, 'CG iterations counted');
+    return `h = ${sc.dt}: ok from t = ${f0.t.toFixed(4)} to ${f1.t.toFixed(4)} s, ` +
+      `${f1.cost.cg_per_step.toFixed(1)} CG iterations a step`;
+  },
+
+  async drag({ page }) {
+    // Paused, a free particle in the middle of the bottom edge stays under the pointer while it
+    // is picked; Space runs the simulation again with the particle held.
+    await page.click('#pause');
+    await page.waitForFunction(() => window.__odestudy.frame.paused, null, { timeout: 10000 });
+    await sleep(300);
+    const p = 16;
+    const at = await page.evaluate((q) => window.__odestudy.particleScreen(q), p);
+    await page.mouse.move(at.x, at.y);
+    await page.mouse.down();
+    await page.waitForFunction(() => window.__odestudy.frame.drag !== null, null,
+      { timeout: 10000 });
+    const picked = (await frame(page)).drag.particle;
+    const before = (await page.evaluate(() => window.__odestudy.positions()))
+      .slice(3 * picked, 3 * picked + 3);
+    await page.keyboard.press('Space');
+    // Up the screen, towards the pinned edge: the cloth folds rather than stretches.
+    for (let k = 1; k <= 10; ++k) {
+      await page.mouse.move(at.x + 4 * k, at.y - 15 * k);
+      await sleep(30);
+    }
+    await sleep(1500);
+    const held = await frame(page);
+    expect(!held.paused && held.drag?.particle === picked,
+      `running with the particle held: ${JSON.stringify(held.drag)}`);
+    const now = (await page.evaluate(() => window.__odestudy.positions()))
+      .slice(3 * picked, 3 * picked + 3);
+    const dist = (a, b) => Math.hypot(a[0] - b[0], a[1] - b[1], a[2] - b[2]);
+    const travel = dist(before, held.drag.target), off = dist(now, held.drag.target);
+    // The pointer took the target far from the particle, and the particle followed it.
+    expect(travel > 0.15, `the target is ${travel} m from where the particle was`);
+    expect(off < 0.25 * travel, `${off} m from the target, ${travel} m away at the start`);
+    await page.mouse.up();
+    await page.waitForFunction(() => window.__odestudy.frame.drag === null, null, { timeout: 5000 });
+    return `particle ${picked} followed the target ${travel.toFixed(3)} m away to within ` +
+      `${off.toFixed(3)} m`;
+  },
+
+  async screenshot({ page }) {
+    await sleep(1500);
+    fs.mkdirSync(outDir, { recursive: true });
+    const file = option('--screenshot', path.join(outDir, 'serve.png'));
+    await page.screenshot({ path: file });
+    const box = await page.locator('#view').boundingBox();
+    const view = await page.screenshot({ clip: box });
+    // The view's pixels against its background colour #1d2027.
+    const differing = await page.evaluate(async (b64) => {
+      const img = new Image();
+      img.src = `data:image/png;base64,${b64}`;
+      await img.decode();
+      const c = document.createElement('canvas');
+      c.width = img.width;
+      c.height = img.height;
+      const ctx = c.getContext('2d');
+      ctx.drawImage(img, 0, 0);
+      const d = ctx.getImageData(0, 0, c.width, c.height).data;
+      let n = 0;
+      for (let i = 0; i < d.length; i += 4) {
+        if (Math.abs(d[i] - 0x1d) + Math.abs(d[i + 1] - 0x20) + Math.abs(d[i + 2] - 0x27) > 24) n += 1;
+      }
+      return n / (d.length / 4);
+    }, view.toString('base64'));
+    expect(differing > 0.03, `only ${(100 * differing).toFixed(2)} % of the view is drawn`);
+    return `${(100 * differing).toFixed(1)} % of the view differs from the background; saved ${file}`;
+  },
+
+  async 'bad-value'({ page }) {
+    const expected = cliMessage(['run', '--problem', 'cloth', '--integrator', 'symplectic-euler',
+      '--dt', '1e-4', '--set', 'kd=-1']);
+    await page.fill('#quick-kd-text', '-1');
+    await page.press('#quick-kd-text', 'Enter');
+    await page.waitForFunction(() => !document.getElementById('error').hidden, null,
+      { timeout: 10000 });
+    const shown = await page.locator('#error').textContent();
+    expect(shown === expected, `shown "${shown}", the command line says "${expected}"`);
+    const f0 = await frame(page);
+    await sleep(1000);
+    const f1 = await frame(page);
+    expect(f1.status === 'ok' && f1.t > f0.t && f1.received > f0.received,
+      `the session goes on: ${f0.t} -> ${f1.t}, ${f1.status}`);
+    return `shown: "${shown}"`;
+  },
+
+  async fps({ page }) {
+    await page.click('#presets button:nth-child(2)'); // symplectic Euler just below its limit
+    await sleep(3000);
+    const seconds = Number(option('--seconds', 10));
+    const samples = [];
+    for (let s = 0; s < seconds; ++s) {
+      await sleep(1000);
+      samples.push(await page.evaluate(() => ({
+        shown: window.__odestudy.shownPerSecond,
+        animation: window.__odestudy.animationFramesPerSecond,
+        server: window.__odestudy.frame.fps,
+        wall: window.__odestudy.frame.wall_per_sim_second,
+        compute: window.__odestudy.frame.compute_per_sim_second,
+        steps: window.__odestudy.frame.cost.steps,
+        h: window.__odestudy.frame.h,
+      })));
+    }
+    const median = (key) => {
+      const v = samples.map((x) => x[key]).sort((a, b) => a - b);
+      return v[Math.floor(v.length / 2)];
+    };
+    const result = {
+      shown_per_second: median('shown'), animation_frames_per_second: median('animation'),
+      server_frames_per_second: median('server'), wall_per_sim_second: median('wall'),
+      compute_per_sim_second: median('compute'), steps_per_frame: median('steps'),
+      h: samples[0].h, load_average: os.loadavg(), samples,
+    };
+    console.log(JSON.stringify(result));
+    return `median over ${seconds} s: ${result.shown_per_second} frames shown per second`;
+  },
+};
+
+// ------------------------------------------------------------------------------------------
+
+async function main() {
+  expect(check in checks, `unknown check '${check}'; accepted: ${Object.keys(checks).join(', ')}`);
+  const started = Date.now();
+  const phase = (name) => console.log(`  ${name} after ${((Date.now() - started) / 1000).toFixed(1)} s`);
+  const server = await startServer();
+  phase('server');
+  const browser = await startBrowser();
+  phase('browser');
+  const { page, problems } = await openPage(browser, server.url);
+  phase('page');
+  const what = await checks[check]({ page, problems });
+  phase('check');
+  expect(problems.length === 0, problems.join('\n'));
+  await browser.close();
+  await stopServer(server);
+  cleanUp();
+  clearTimeout(watchdog);
+  console.log(`PASS ${check} (${((Date.now() - started) / 1000).toFixed(1)} s): ${what}`);
+}
+
+main().catch(fail);
