@@ -120,10 +120,12 @@ const scene3 = new THREE.Scene();
 scene3.background = new THREE.Color(0x1d2027);
 const camera = new THREE.PerspectiveCamera(40, 1, 0.01, 100);
 camera.up.set(0, 0, 1); // gravity points along -z
-scene3.add(new THREE.HemisphereLight(0xffffff, 0x404850, 1.6));
-const sun = new THREE.DirectionalLight(0xffffff, 1.8);
-sun.position.set(2, -3, 4);
-scene3.add(sun);
+scene3.add(new THREE.HemisphereLight(0xffffff, 0x606870, 1.4));
+// A light from over the viewer's shoulder: the side of the cloth one looks at is lit.
+const headlight = new THREE.DirectionalLight(0xffffff, 2.2);
+headlight.position.set(0.3, 0.6, 0);
+camera.add(headlight);
+scene3.add(camera);
 
 const world = new THREE.Group();
 scene3.add(world);
@@ -165,7 +167,7 @@ function buildDrawing(g) {
   if (g.triangles.length > 0) {
     surface.setIndex(g.triangles);
     const material = keep(new THREE.MeshStandardMaterial({
-      color: 0xd8c9a3, side: THREE.DoubleSide, roughness: 0.85, metalness: 0.0,
+      color: 0xeadcb4, side: THREE.DoubleSide, roughness: 0.75, metalness: 0.0,
     }));
     mesh = new THREE.Mesh(surface, material);
     world.add(mesh);
@@ -232,17 +234,27 @@ function decodePositions(base64, into) {
   into.set(new Float32Array(bytes.buffer));
 }
 
-// Frames the camera on the particles' bounding box (once per scene).
+// Frames the camera, once per scene, on the particles' bounding box extended downwards by its
+// size: under gravity (-z) what starts there hangs or falls below it.
 function frameView() {
   const box = new THREE.Box3().setFromBufferAttribute(drawn.attribute);
-  const center = box.getCenter(new THREE.Vector3());
   const size = Math.max(box.getSize(new THREE.Vector3()).length(), 1e-3);
+  box.min.z -= 0.9 * size;
+  const sphere = box.getBoundingSphere(new THREE.Sphere());
+  const distance = sphere.radius / Math.sin(THREE.MathUtils.degToRad(camera.fov / 2));
   drawn.size = size;
-  camera.position.copy(center).add(new THREE.Vector3(0.35, -1.6, 0.5).multiplyScalar(size));
-  camera.near = size / 100;
-  camera.far = size * 100;
+  // A floor grid under it all, for depth.
+  const grid = new THREE.GridHelper(4 * size, 20, 0x3a404c, 0x2c313a);
+  grid.rotation.x = Math.PI / 2;
+  grid.position.set(sphere.center.x, sphere.center.y, box.min.z);
+  world.add(grid);
+  drawn.disposables.push(grid.geometry, grid.material);
+  camera.position.copy(sphere.center)
+    .add(new THREE.Vector3(1.0, -1.25, 0.4).normalize().multiplyScalar(distance));
+  camera.near = distance / 100;
+  camera.far = distance * 100;
   camera.updateProjectionMatrix();
-  orbit.target.copy(center).add(new THREE.Vector3(0, 0, -0.3 * size));
+  orbit.target.copy(sphere.center);
   orbit.update();
   drawn.framed = true;
 }
@@ -565,6 +577,13 @@ function onFrame(f) {
   $('r-wall').textContent = f.wall_per_sim_second === null ? '–'
     : `${num(f.wall_per_sim_second, 3)} s (compute ${num(f.compute_per_sim_second, 2)} s)`;
   $('r-fps').textContent = `server ${num(f.fps, 3)}, shown ${state.shownTimes.length}`;
+  // Time went back (Reset): the plots start again.
+  const last = state.energy[state.energy.length - 1];
+  if (last && f.t < last[0]) {
+    state.energy = [];
+    state.cg = [];
+    state.energyScale = null;
+  }
   if (c.steps > 0 && f.energy !== null) {
     state.energy.push([f.t, f.energy]);
     state.cg.push([f.t, c.cg_per_step]);

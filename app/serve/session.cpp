@@ -98,6 +98,20 @@ void merge(const std::string& flag, const nlohmann::json& object,
   }
 }
 
+// `name` (problem, integrator) chooses afresh: its values start from the defaults and take
+// the given `values` (set, opt); `values` alone merge into the current ones. True if either
+// was given.
+bool choose(const nlohmann::json& c, const char* name, const char* values, std::string& chosen,
+            std::map<std::string, std::string>& assigned) {
+  const bool named = c.contains(name), valued = c.contains(values);
+  if (named) {
+    chosen = control_text(c[name]);
+    assigned.clear();
+  }
+  if (valued) merge(std::string("--") + values, c[values], assigned);
+  return named || valued;
+}
+
 double parse_control(const std::string& key, const nlohmann::json& v, const ParameterSpec& spec) {
   return app::parse_flag(key, control_text(v), spec);
 }
@@ -493,25 +507,10 @@ std::unique_ptr<Session::Change> Session::prepare(const nlohmann::json& c, Setup
   const bool first = scene_ == nullptr;
   auto change = std::make_unique<Change>();
   next = setup_;
-  bool new_problem = first, new_integrator = first, new_h = first;
-  if (c.contains("problem")) {
-    next.problem = control_text(c["problem"]);
-    next.set.clear();  // a problem starts from its defaults and the given set
-    new_problem = true;
-  }
-  if (c.contains("set")) {
-    merge("--set", c["set"], next.set);
-    new_problem = true;
-  }
-  if (c.contains("integrator")) {
-    next.integrator = control_text(c["integrator"]);
-    next.opt.clear();
-    new_integrator = true;
-  }
-  if (c.contains("opt")) {
-    merge("--opt", c["opt"], next.opt);
-    new_integrator = true;
-  }
+  const bool new_problem = choose(c, "problem", "set", next.problem, next.set) || first;
+  const bool new_integrator =
+      choose(c, "integrator", "opt", next.integrator, next.opt) || new_problem;
+  bool new_h = first;
   if (c.contains("dt")) {
     next.dt = control_text(c["dt"]);
     new_h = true;
@@ -524,7 +523,6 @@ std::unique_ptr<Session::Change> Session::prepare(const nlohmann::json& c, Setup
     change->reference = reference;
     change->mode = fastest_mode(*reference);
     change->scene = std::make_shared<const Scene>(describe(*reference));
-    new_integrator = true;
   }
   const IntegratorEntry& entry = app::integrator_from_flag(next.integrator);
   const Parameters options = app::integrator_options(entry, assignments(next.opt), "", "");

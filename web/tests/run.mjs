@@ -322,7 +322,18 @@ const checks = {
   },
 
   async screenshot({ page }) {
-    await sleep(1500);
+    // The cloth as it swings through the bottom of its first swing: from rest, paused, Step
+    // with 2700 substeps of h = 1.5e-4 takes it to t = 0.405 s whatever the machine's speed.
+    await page.click('#pause');
+    await page.waitForFunction(() => window.__odestudy.frame.paused, null, { timeout: 30000 });
+    await pressReset(page);
+    await page.fill('#substeps', '2700');
+    await page.press('#substeps', 'Enter');
+    await page.click('#step');
+    await page.waitForFunction(() => window.__odestudy.frame.step === 2700, null,
+      { timeout: 60000 });
+    await page.evaluate(() => { document.getElementById('panel').scrollTop = 0; });
+    await sleep(500);
     fs.mkdirSync(outDir, { recursive: true });
     const file = option('--screenshot', path.join(outDir, 'serve.png'));
     await page.screenshot({ path: file });
