@@ -130,6 +130,7 @@ scene3.add(camera);
 const world = new THREE.Group();
 scene3.add(world);
 let drawn = null; // what the current scene draws
+let viewChanged = true; // draw at the next animation frame
 
 // The drag listener comes before OrbitControls' own, so that a press on a particle can turn
 // the controls off before they see it.
@@ -214,17 +215,19 @@ function buildDrawing(g) {
 
   drawn = {
     n, positions, attribute, surface, mesh, points, springs, pins, dragLine, disposables,
-    pinned: new Set(g.pinned), pinList: g.pinned, framed: false, size: 1,
+    pinned: new Set(g.pinned), pinList: g.pinned, framed: false, size: 1, exploded: false,
+    lastPositions: null, lastDrag: null,
   };
   applyDisplay();
 }
 
 function applyDisplay() {
   if (!drawn) return;
-  const hasMesh = drawn.mesh !== null;
-  if (drawn.mesh) drawn.mesh.visible = $('show-mesh').checked;
-  drawn.springs.visible = $('show-springs').checked || (!hasMesh && drawn.n < 64);
+  const hasMesh = drawn.mesh !== null && !drawn.exploded;
+  if (drawn.mesh) drawn.mesh.visible = hasMesh && $('show-mesh').checked;
+  drawn.springs.visible = !drawn.exploded && ($('show-springs').checked || (!hasMesh && drawn.n < 64));
   drawn.points.visible = $('show-points').checked || !hasMesh;
+  viewChanged = true;
 }
 for (const id of ['show-mesh', 'show-springs', 'show-points'])
   $(id).addEventListener('change', applyDisplay);
@@ -260,12 +263,23 @@ function frameView() {
 }
 
 const pinMatrix = new THREE.Matrix4();
+// Returns false when the frame brings nothing new to draw (a paused or stopped session's
+// frames repeat the last positions).
 function drawFrame(f) {
+  if (f.positions === drawn.lastPositions && f.drag === null && drawn.lastDrag === null) {
+    return false;
+  }
+  drawn.lastPositions = f.positions;
+  drawn.lastDrag = f.drag;
   decodePositions(f.positions, drawn.positions);
   drawn.attribute.needsUpdate = true;
-  if (drawn.mesh) drawn.surface.computeVertexNormals();
   drawn.surface.computeBoundingSphere();
   if (!drawn.framed) frameView();
+  // An exploded state (a run about to diverge) is drawn as points: its triangles would span
+  // the view many times over, which software rendering takes seconds to fill.
+  drawn.exploded = drawn.surface.boundingSphere.radius > 50 * drawn.size;
+  applyDisplay();
+  if (drawn.mesh && !drawn.exploded) drawn.surface.computeVertexNormals();
   const r = drawn.size * 0.012;
   drawn.pinList.forEach((p, k) => {
     pinMatrix.makeScale(r, r, r).setPosition(
@@ -284,11 +298,11 @@ function drawFrame(f) {
   } else {
     line.visible = false;
   }
+  return true;
 }
 
 // Draws when there is something new: a frame, a turned view, a new size (a paused or diverged
 // session costs nothing to show).
-let viewChanged = true;
 orbit.addEventListener('change', () => { viewChanged = true; });
 window.addEventListener('resize', () => { viewChanged = true; });
 
@@ -296,11 +310,12 @@ function animate(now) {
   requestAnimationFrame(animate);
   state.rafTimes.push(now);
   if (state.fresh && drawn && state.frame) {
-    drawFrame(state.frame);
+    if (drawFrame(state.frame)) {
+      state.shown += 1;
+      state.shownTimes.push(now);
+      viewChanged = true;
+    }
     state.fresh = false;
-    state.shown += 1;
-    state.shownTimes.push(now);
-    viewChanged = true;
   }
   while (state.shownTimes.length && now - state.shownTimes[0] > 1000) state.shownTimes.shift();
   while (state.rafTimes.length && now - state.rafTimes[0] > 1000) state.rafTimes.shift();
