@@ -55,6 +55,9 @@ const state = {
   shownTimes: [],
   rafTimes: [],
   sceneWaiters: [],
+  textAt: 0,
+  textTimer: null,
+  shownStatus: null,
   energy: [],
   cg: [],
   energyScale: null,
@@ -112,7 +115,7 @@ function nextScene() {
 // three.js: the view.
 
 const view = $('view');
-const renderer = new THREE.WebGLRenderer({ antialias: true });
+const renderer = new THREE.WebGLRenderer({ antialias: false });
 renderer.setPixelRatio(window.devicePixelRatio);
 view.appendChild(renderer.domElement);
 
@@ -167,8 +170,8 @@ function buildDrawing(g) {
   let mesh = null;
   if (g.triangles.length > 0) {
     surface.setIndex(g.triangles);
-    const material = keep(new THREE.MeshStandardMaterial({
-      color: 0xeadcb4, side: THREE.DoubleSide, roughness: 0.75, metalness: 0.0,
+    const material = keep(new THREE.MeshLambertMaterial({
+      color: 0xeadcb4, side: THREE.DoubleSide,
     }));
     mesh = new THREE.Mesh(surface, material);
     world.add(mesh);
@@ -573,6 +576,23 @@ function onFrame(f) {
   state.frame = f;
   state.fresh = true;
   state.received += 1;
+  recordPlots(f);
+  // The words and numbers at most 10 times a second (each change of text costs a layout), at
+  // once when the status changes, and the newest frame's in the end.
+  const wait = 100 - (performance.now() - state.textAt);
+  if (f.status !== state.shownStatus || wait <= 0) {
+    showText(f);
+  } else if (!state.textTimer) {
+    state.textTimer = setTimeout(() => showText(state.frame), wait);
+  }
+}
+
+function showText(f) {
+  clearTimeout(state.textTimer);
+  state.textTimer = null;
+  state.textAt = performance.now();
+  state.shownStatus = f.status;
+  const sc = state.scene;
   const status = $('status');
   status.textContent = statusWords(f, sc);
   status.className = `status ${f.status}`;
@@ -592,6 +612,10 @@ function onFrame(f) {
   $('r-wall').textContent = f.wall_per_sim_second === null ? '–'
     : `${num(f.wall_per_sim_second, 3)} s (compute ${num(f.compute_per_sim_second, 2)} s)`;
   $('r-fps').textContent = `server ${num(f.fps, 3)}, shown ${state.shownTimes.length}`;
+}
+
+function recordPlots(f) {
+  const c = f.cost;
   // Time went back (Reset): the plots start again.
   const last = state.energy[state.energy.length - 1];
   if (last && f.t < last[0]) {
