@@ -304,7 +304,11 @@ const checks = {
       await page.mouse.move(at.x + 4 * k, at.y - 15 * k);
       await sleep(30);
     }
-    await sleep(1500);
+    // One simulated second after the last move (in real time mode that is a second on a quiet
+    // machine and longer on a loaded one).
+    const moved = (await frame(page)).t;
+    await page.waitForFunction((t) => window.__odestudy.frame.t >= t + 1.0, moved,
+      { timeout: 60000 });
     const held = await frame(page);
     expect(!held.paused && held.drag?.particle === picked,
       `running with the particle held: ${JSON.stringify(held.drag)}`);
