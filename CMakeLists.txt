@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.25)
-project(odestudy VERSION 0.1.0 LANGUAGES CXX)
+project(odestudy VERSION 0.2.0 LANGUAGES CXX)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -17,15 +17,19 @@ option(ODESTUDY_FUZZ "Build the libFuzzer target fuzz/ (clang only; implies the 
 include(cmake/sanitizers.cmake)
 
 include(GNUInstallDirs)
+include(cmake/odestudy_package.cmake)
 
-find_package(Eigen3 3.4 REQUIRED NO_MODULE)
-find_package(SUNDIALS 6.4 REQUIRED)
-find_package(fmt REQUIRED)
-find_package(nlohmann_json 3.10 REQUIRED)
+# The library's dependencies are found with odestudy_find_package() (cmake/odestudy_package.cmake),
+# so that the installed package finds those its consumers need.
+odestudy_find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+odestudy_find_package(SUNDIALS 6.4 REQUIRED COMPONENTS cvode arkode nvecserial sunmatrixdense
+  sunmatrixsparse sunlinsoldense sunlinsolklu sunlinsolpcg sunlinsolspgmr)
+odestudy_find_package(fmt REQUIRED)
+odestudy_find_package(nlohmann_json 3.10 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_path(SPECTRA_INCLUDE_DIR Spectra/SymEigsSolver.h REQUIRED)
 if(ODESTUDY_WITH_ODEINT)
-  find_package(Boost 1.74 QUIET)
+  odestudy_find_package(Boost 1.74 QUIET)
 endif()
 
 set(ODESTUDY_WARNINGS -Wall -Wextra -Wpedantic)
@@ -47,6 +51,7 @@ add_library(odestudy_core ${ODESTUDY_CORE_SOURCES})
 add_library(odestudy::core ALIAS odestudy_core)
 set_target_properties(odestudy_core PROPERTIES EXPORT_NAME core OUTPUT_NAME odestudy)
 target_compile_options(odestudy_core PRIVATE ${ODESTUDY_WARNINGS})
+target_compile_features(odestudy_core PUBLIC cxx_std_20)
 # The library's headers are included as "odestudy/<folder>/<file>.hpp", in the tree as when
 # installed, so that a user's own problems/ or analysis/ folder cannot shadow them. In the tree
 # that prefix is a folder of the build whose entries link to the source folders.
@@ -62,19 +67,21 @@ target_include_directories(odestudy_core PUBLIC
 target_include_directories(odestudy_core SYSTEM PRIVATE ${SPECTRA_INCLUDE_DIR})
 target_link_libraries(odestudy_core
   PUBLIC Eigen3::Eigen
-  PRIVATE fmt::fmt nlohmann_json::nlohmann_json
+  # nlohmann_json and Boost (below) are header-only: linked as build interface, so that the
+  # installed package does not need them.
+  PRIVATE fmt::fmt $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>
           SUNDIALS::cvode_shared SUNDIALS::arkode_shared SUNDIALS::nvecserial_shared
           SUNDIALS::sunmatrixdense_shared SUNDIALS::sunmatrixsparse_shared
           SUNDIALS::sunlinsoldense_shared SUNDIALS::sunlinsolklu_shared
           SUNDIALS::sunlinsolpcg_shared SUNDIALS::sunlinsolspgmr_shared)
 # OpenMP: the cloth kernels and CG products run on all cores (deterministically, see cloth.hpp).
-find_package(OpenMP)
+odestudy_find_package(OpenMP COMPONENTS CXX)
 if(OpenMP_CXX_FOUND)
   target_link_libraries(odestudy_core PUBLIC OpenMP::OpenMP_CXX)
 endif()
 if(Boost_FOUND)
   target_compile_definitions(odestudy_core PUBLIC ODESTUDY_HAVE_ODEINT=1)
-  target_link_libraries(odestudy_core PRIVATE Boost::headers)
+  target_link_libraries(odestudy_core PRIVATE $<BUILD_INTERFACE:Boost::headers>)
 endif()
 
 add_subdirectory(app)
@@ -91,18 +98,26 @@ if(ODESTUDY_BUILD_BENCH AND EXISTS ${PROJECT_SOURCE_DIR}/bench/CMakeLists.txt)
   add_subdirectory(bench)
 endif()
 
-# Install: the library, its headers, and an exported odestudy::core target.
-install(TARGETS odestudy_core EXPORT odestudyTargets
+# Install: the library, its public headers, the command line, and a CMake package exporting
+# odestudy::core (cmake/odestudy_package.cmake; tests/consumer builds a project against it).
+# Headers not installed: those that include a private dependency's headers or only share code
+# between the library's own sources.
+set(ODESTUDY_PRIVATE_HEADERS
+  integrators/sundials/sundials_support.hpp  # SUNDIALS' headers
+  integrators/stage_newton.hpp               # implicit-euler, implicit-midpoint: make_integrator
+  integrators/two_stage_rk.hpp)              # midpoint, heun: make_integrator
+set(ODESTUDY_EXPORTED_TARGETS odestudy_core)
+install(TARGETS ${ODESTUDY_EXPORTED_TARGETS} EXPORT odestudyTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
-install(DIRECTORY ${ODESTUDY_LIBRARY_FOLDERS}
-  DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/odestudy FILES_MATCHING PATTERN "*.hpp")
+odestudy_install_headers()
+if(ODESTUDY_SANITIZE OR ODESTUDY_FUZZ)
+  # An instrumented static library needs the sanitizer runtimes wherever it is linked.
+  foreach(flag IN LISTS ODESTUDY_SANITIZER_FLAGS)
+    string(REPLACE "," "$<COMMA>" flag "${flag}")
+    target_link_options(odestudy_core INTERFACE "$<INSTALL_INTERFACE:${flag}>")
+  endforeach()
+endif()
 install(EXPORT odestudyTargets NAMESPACE odestudy:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/odestudy)
-include(CMakePackageConfigHelpers)
-configure_package_config_file(cmake/odestudyConfig.cmake.in
-  ${PROJECT_BINARY_DIR}/odestudyConfig.cmake INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/odestudy)
-write_basic_package_version_file(${PROJECT_BINARY_DIR}/odestudyConfigVersion.cmake
-  COMPATIBILITY SameMinorVersion)
-install(FILES ${PROJECT_BINARY_DIR}/odestudyConfig.cmake ${PROJECT_BINARY_DIR}/odestudyConfigVersion.cmake
-  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/odestudy)
+cmake_language(DEFER CALL odestudy_write_package_config)
 install(TARGETS odestudy RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

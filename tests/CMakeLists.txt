@@ -20,3 +20,4 @@ gtest_discover_tests(odestudy_tests
   TEST_SUFFIX ".slow"
   DISCOVERY_TIMEOUT 60
   PROPERTIES LABELS slow TIMEOUT 1800)
+include(${CMAKE_CURRENT_SOURCE_DIR}/consumer/tests.cmake)
