@@ -8,6 +8,11 @@
 
 namespace odestudy {
 
+bool dissipates(const Problem& p) {
+  const MechanicalSystem* m = p.mechanical();
+  return m != nullptr && m->velocity_dependent();
+}
+
 RunSummary run_with_summary(const Problem& p, Integrator& integrator, const RunSpec& spec,
                             const Observer& extra) {
   RunSummary s;
@@ -18,8 +23,14 @@ RunSummary run_with_summary(const Problem& p, Integrator& integrator, const RunS
   if (e0) {
     s.energy_initial = e0;
     s.energy_final = e0;
-    s.energy_max_error = 0.0;
     s.energy_relative = *e0 != 0.0;
+    s.energy_dissipative = dissipates(p);
+    if (!s.energy_dissipative) {
+      s.energy_reference = EnergyReference::initial;
+    } else if (has_exact) {
+      s.energy_reference = EnergyReference::exact;
+    }
+    if (s.energy_reference) s.energy_max_error = 0.0;
   }
   if (p0) s.momentum_max_drift = 0.0;
   if (p.penetration(s.initial_state)) s.max_penetration = 0.0;
@@ -30,15 +41,21 @@ RunSummary run_with_summary(const Problem& p, Integrator& integrator, const RunS
   if (has_exact) s.error_max = 0.0;
   const double scale = e0 && *e0 != 0.0 ? std::abs(*e0) : 1.0;
   s.result = integrate(p, integrator, spec, [&](long k, double t, const Vec& y) {
+    std::optional<Vec> exact;
     if (has_exact) {
-      const double e = mixed_error(y, *p.exact(t));
+      exact = p.exact(t);
+      const double e = mixed_error(y, *exact);
       s.error_max = std::max(*s.error_max, e);
       s.error_final = e;
     }
     if (e0) {
       const double e = *p.energy(y);
       s.energy_final = e;
-      s.energy_max_error = std::max(*s.energy_max_error, std::abs(e - *e0) / scale);
+      if (s.energy_reference) {
+        const double e_ref =
+            *s.energy_reference == EnergyReference::exact ? *p.energy(*exact) : *e0;
+        s.energy_max_error = std::max(*s.energy_max_error, std::abs(e - e_ref) / scale);
+      }
     }
     if (p0) {
       s.momentum_max_drift =

@@ -44,6 +44,57 @@ std::vector<std::string> state_columns(const Problem& p, Eigen::Index size) {
   return names;
 }
 
+// The energy at the start and at the end; for a dissipative problem its change (the physical
+// loss) and, where an exact solution gives the energy it should have, the error against that;
+// for a conservative one the error against E_0 (analysis/run_summary.hpp).
+double energy_change(const RunSummary& s) {
+  return *s.energy_final - *s.energy_initial;
+}
+
+std::optional<double> energy_relative_change(const RunSummary& s) {
+  if (!s.energy_relative) return std::nullopt;
+  return energy_change(s) / std::abs(*s.energy_initial);
+}
+
+std::string_view energy_reference_name(const RunSummary& s) {
+  if (!s.energy_reference) return "";
+  return *s.energy_reference == EnergyReference::exact ? "exact" : "initial";
+}
+
+nlohmann::json energy_json(const RunSummary& s) {
+  return {
+      {"initial", json_number(s.energy_initial)},
+      {"final", json_number(s.energy_final)},
+      {"dissipative", s.energy_dissipative},
+      {"change", json_number(energy_change(s))},
+      {"relative_change", json_number(energy_relative_change(s))},
+      {"max_relative_error", json_number(s.energy_max_error)},
+      {"against", s.energy_reference ? nlohmann::json(energy_reference_name(s)) : nlohmann::json()},
+      {"normalization", s.energy_relative ? "relative to |E0|" : "absolute (E0 = 0)"},
+  };
+}
+
+void print_energy(const RunSummary& s) {
+  const char* norm = s.energy_relative ? "relative" : "absolute";
+  if (!s.energy_dissipative) {
+    fmt::print("  energy            {:.10g} -> {:.10g}, max {} error {:.3e}\n", *s.energy_initial,
+               *s.energy_final, norm, s.energy_max_error.value_or(NAN));
+    return;
+  }
+  // The dampers only take energy out: a gain is the method's, not the physics'.
+  const auto relative = energy_relative_change(s);
+  fmt::print("  energy            {:.10g} -> {:.10g}, change {} ({})\n", *s.energy_initial,
+             *s.energy_final,
+             relative ? fmt::format("{:+.4g} %", 100.0 * *relative)
+                      : fmt::format("{:+.4g}", energy_change(s)),
+             energy_change(s) <= 0.0
+                 ? "damped: a physical loss"
+                 : "damped, so the physics only loses energy: a numerical gain");
+  if (s.energy_max_error)
+    fmt::print("  energy error      max {} {:.3e}, against the exact solution's energy\n", norm,
+               *s.energy_max_error);
+}
+
 int run(const RunFlags& f) {
   auto problem = problem_from_flags(f.problem, f.sets);
   const IntegratorEntry& entry = integrator_from_flag(f.integrator);
@@ -58,7 +109,15 @@ int run(const RunFlags& f) {
   spec.t_end = f.t_end.empty()
                    ? problem->default_t_end()
                    : parse_flag("--t-end", f.t_end, ParameterSpec::positive("t-end", 1, ""));
-  if (f.dt.empty() == f.steps.empty()) throw UsageError("give exactly one of --dt and --steps");
+  const bool adaptive = entry.info.adaptive;
+  if (!f.dt.empty() && !f.steps.empty()) throw UsageError("give exactly one of --dt and --steps");
+  // A fixed-step method needs its step; an adaptive one chooses its own, and without --dt or
+  // --steps it reports the state at t_end only (one output interval).
+  if (f.dt.empty() && f.steps.empty() && !adaptive)
+    throw UsageError(fmt::format(
+        "--dt or --steps: {} takes fixed steps; give the step size (--dt H, with (t_end - t0)/H "
+        "an integer) or their number (--steps N)",
+        entry.info.name));
   const long max_steps =
       f.max_steps.empty()
           ? kDefaultMaxSteps
@@ -71,7 +130,7 @@ int run(const RunFlags& f) {
     if (spec.steps > max_steps)
       throw UsageError(
           fmt::format("--steps: {} steps exceed --max-steps {}", spec.steps, max_steps));
-  } else {
+  } else if (!f.dt.empty()) {
     const double h = parse_flag("--dt", f.dt, ParameterSpec::positive("dt", 1, ""));
     const double ratio = (spec.t_end - spec.t0) / h;
     if (std::isfinite(ratio) && ratio > static_cast<double>(max_steps) + 0.5)
@@ -81,6 +140,8 @@ int run(const RunFlags& f) {
     if (!n.error.empty())
       throw UsageError(fmt::format("--dt: invalid value '{}': {}", f.dt, n.error));
     spec.steps = n.steps;
+  } else {
+    spec.steps = 1;
   }
   const long every = static_cast<long>(
       parse_flag("--every", f.every, ParameterSpec::integer("every", 1, 1, kMaxSteps, "")));
@@ -137,13 +198,7 @@ int run(const RunFlags& f) {
                                              {"norm", kErrorNormName},
                                              {"against", "exact"}}
                             : nlohmann::json()},
-      {"energy", s.energy_initial
-                     ? nlohmann::json{{"initial", json_number(s.energy_initial)},
-                                      {"final", json_number(s.energy_final)},
-                                      {"max_relative_error", json_number(s.energy_max_error)},
-                                      {"normalization", s.energy_relative ? "relative to |E0|"
-                                                                          : "absolute (E0 = 0)"}}
-                     : nlohmann::json()},
+      {"energy", s.energy_initial ? energy_json(s) : nlohmann::json()},
       {"momentum_max_drift", json_number(s.momentum_max_drift)},
       {"max_penetration", json_number(s.max_penetration)},
       {"penetration_limit", json_number(s.penetration_limit)},
@@ -157,12 +212,24 @@ int run(const RunFlags& f) {
     std::cout << j.dump(2) << "\n";
     return 0;
   }
-  fmt::print("{} on {}: {} steps of h = {:g} to t = {:g}\n", entry.info.name, problem->name(),
-             spec.steps, spec.h(), spec.t_end);
+  if (adaptive) {
+    fmt::print(
+        "{} on {}: {} output interval{} of {:g} to t = {:g} (adaptive: it chooses its own "
+        "steps)\n",
+        entry.info.name, problem->name(), spec.steps, spec.steps == 1 ? "" : "s", spec.h(),
+        spec.t_end);
+  } else {
+    fmt::print("{} on {}: {} steps of h = {:g} to t = {:g}\n", entry.info.name, problem->name(),
+               spec.steps, spec.h(), spec.t_end);
+  }
   fmt::print("  status            {}{}\n", run_status_name(r.status),
              r.message.empty() ? "" : " (" + r.message + ")");
-  fmt::print("  rhs evaluations   {} ({:.3g} a step)\n", r.evals.rhs,
-             static_cast<double>(r.evals.rhs) / static_cast<double>(std::max(1L, r.steps_done)));
+  // An adaptive method's evaluations a step are its own business: they are not per interval.
+  fmt::print("  rhs evaluations   {}{}\n", r.evals.rhs,
+             adaptive ? ""
+                      : fmt::format(" ({:.3g} a step)",
+                                    static_cast<double>(r.evals.rhs) /
+                                        static_cast<double>(std::max(1L, r.steps_done))));
   if (r.evals.jacobian) fmt::print("  jacobians         {}\n", r.evals.jacobian);
   if (r.totals.newton_iterations)
     fmt::print("  newton iterations {}\n", r.totals.newton_iterations);
@@ -171,10 +238,7 @@ int run(const RunFlags& f) {
   if (s.error_max)
     fmt::print("  error vs exact    final {:.3e}, max {:.3e} ({})\n", s.error_final.value_or(NAN),
                *s.error_max, kErrorNormName);
-  if (s.energy_initial)
-    fmt::print("  energy            {:.10g} -> {:.10g}, max {} error {:.3e}\n", *s.energy_initial,
-               s.energy_final.value_or(NAN), s.energy_relative ? "relative" : "absolute",
-               s.energy_max_error.value_or(NAN));
+  if (s.energy_initial) print_energy(s);
   if (s.momentum_max_drift) fmt::print("  momentum drift    {:.3e}\n", *s.momentum_max_drift);
   if (s.max_penetration)
     fmt::print("  deepest penetration into the obstacle {:.3e} m{}\n", *s.max_penetration,
@@ -195,8 +259,12 @@ Action add_run(CLI::App& app) {
   auto f = std::make_shared<RunFlags>();
   cmd->add_option("--problem", f->problem, "Problem name (see `odestudy list`)")->required();
   cmd->add_option("--integrator", f->integrator, "Integrator name")->required();
-  cmd->add_option("--dt", f->dt, "Step size h; (t_end - t0)/h must be an integer");
-  cmd->add_option("--steps", f->steps, "Number of steps (instead of --dt)");
+  cmd->add_option("--dt", f->dt,
+                  "Step size h; (t_end - t0)/h must be an integer (adaptive integrators: the "
+                  "output interval)");
+  cmd->add_option("--steps", f->steps,
+                  "Number of steps (instead of --dt); adaptive integrators: of output intervals, "
+                  "default 1 (the state at t_end only)");
   cmd->add_option("--max-steps", f->max_steps,
                   fmt::format("Reject a run of more steps than this (default {}, at most {})",
                               kDefaultMaxSteps, kMaxSteps));

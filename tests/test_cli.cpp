@@ -90,6 +90,7 @@ TEST(Cli, BadInputIsExitTwoWithOneLineNamingTheFlag) {
       {"run --problem exponential-decay --integrator verlet --dt 0.1", "second-order"},
       {"convergence --problem nope", "--problem"},
       {base + "--dt 0.1 --steps 10", "exactly one of --dt and --steps"},
+      {base, "--dt or --steps: rk4 takes fixed steps"},
       {base + "--steps 1000 --max-steps 100", "--max-steps 100"},
       {base + "--dt 1e-9", "exceed --max-steps"},
       {"--threads 0 " + base + "--dt 0.1", "--threads"},
