@@ -61,7 +61,7 @@ endfunction()
 function(_odestudy_package_of target out)
   get_property(packages GLOBAL PROPERTY ODESTUDY_PACKAGES)
   string(REGEX REPLACE "::.*" "" namespace "${target}")
-  if(namespace IN_LIST packages)
+  if(target MATCHES "::" AND namespace IN_LIST packages)
     set(${out} ${namespace} PARENT_SCOPE)
   else()
     get_property(package GLOBAL PROPERTY ODESTUDY_TARGET_PACKAGE_${target})
@@ -113,32 +113,40 @@ function(odestudy_write_package_config)
     if(NOT interface)
       continue()
     endif()
-    # What the build alone uses is not exported.
+    # What the build alone uses is not exported; every other name that is a target counts,
+    # namespaced or not, inside $<LINK_ONLY:...> or not.
     string(REGEX REPLACE "\\$<BUILD_INTERFACE:[^>]*>" "" interface "${interface}")
-    string(REGEX MATCHALL "[A-Za-z0-9_.+-]+::[A-Za-z0-9_.+-]+" names "${interface}")
+    string(REGEX MATCHALL "[A-Za-z0-9_.+-]+(::[A-Za-z0-9_.+-]+)?" names "${interface}")
+    list(REMOVE_DUPLICATES names)
     foreach(name IN LISTS names)
       if(NOT TARGET ${name})
-        continue()  # CMake reports a missing target itself
+        continue()  # a flag, a path, a genex keyword; CMake reports a missing X::Y itself
       endif()
-      get_target_property(aliased ${name} ALIASED_TARGET)
-      get_target_property(imported ${name} IMPORTED)
-      if(aliased)
-        list(APPEND queue ${aliased})  # a target of this project: exported too
-      elseif(NOT imported)
-        list(APPEND queue ${name})
-      else()
-        _odestudy_package_of(${name} package)
-        if(NOT package)
-          message(FATAL_ERROR
-            "${target} links ${name}, and its consumers need it (the static library's "
-            "dependencies are part of its exported link interface), but no "
-            "odestudy_find_package() call made it. Find its package with "
-            "odestudy_find_package(<Package> <version> ...) instead of find_package(), or, if "
-            "it is header-only and links nothing, link it as $<BUILD_INTERFACE:${name}> "
-            "(see cmake/odestudy_package.cmake and the README, \"Adding a dependency\").")
-        endif()
-        list(APPEND needed ${package})
+      get_target_property(real ${name} ALIASED_TARGET)
+      if(NOT real)
+        set(real ${name})
       endif()
+      get_target_property(imported ${real} IMPORTED)
+      if(NOT imported)
+        list(APPEND queue ${real})  # a target of this project: exported too
+        continue()
+      endif()
+      # The export names the aliased target (CGAL::CGAL is written as CGAL); the package is
+      # the one the alias's namespace or the target names.
+      _odestudy_package_of(${name} package)
+      if(NOT package)
+        _odestudy_package_of(${real} package)
+      endif()
+      if(NOT package)
+        message(FATAL_ERROR
+          "${target} links ${name}, and its consumers need it (the static library's "
+          "dependencies are part of its exported link interface), but no "
+          "odestudy_find_package() call made it. Find its package with "
+          "odestudy_find_package(<Package> <version> ...) instead of find_package(), or, if "
+          "it is header-only and links nothing, link it as $<BUILD_INTERFACE:${name}> "
+          "(see cmake/odestudy_package.cmake and the README, \"Adding a dependency\").")
+      endif()
+      list(APPEND needed ${package})
     endforeach()
   endwhile()
 

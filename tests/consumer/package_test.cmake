@@ -7,8 +7,9 @@
 #          builds and runs it, and compares its output with the run its first comment names,
 #          through the installed `odestudy run --json`: status, counters and final state exactly
 # headers  configures and builds tests/consumer/headers (every installed header preprocessed
-#          on its own, all compiled together) and checks what each header includes
-# headers_each  the same, compiling every header on its own (slow)
+#          on its own) and checks what each header includes
+# headers_together  the same project compiling all installed headers in one file
+# headers_each      as headers, compiling every header on its own (slow)
 # readme   the README's blocks marked <!-- tests/consumer/example/FILE --> equal those files
 cmake_minimum_required(VERSION 3.25)
 
@@ -106,6 +107,8 @@ function(step_example)
       message(FATAL_ERROR "the example did not print '${key}'")
     endif()
   endforeach()
+  list(JOIN command " " command)
+  list(JOIN compared ", " compared)
   message(STATUS "equal to odestudy ${command}: ${compared}")
 endfunction()
 
@@ -149,11 +152,11 @@ function(include_tree tree inside out)
   set(${out} "${result}" PARENT_SCOPE)
 endfunction()
 
-# The header check in WORK/<build>: each header preprocessed (compile_each OFF) or compiled
-# (ON) on its own, and what it includes checked.
-function(check_headers build compile_each)
-  build_consumer(headers ${build} -DCOMPILE_EACH=${compile_each})
-  set(build ${WORK}/${build})
+# The header check in WORK/headers_<mode>: each header preprocessed or compiled on its own,
+# and what it includes checked.
+function(check_headers mode)
+  build_consumer(headers headers_${mode} -DMODE=${mode})
+  set(build ${WORK}/headers_${mode})
   file(READ ${build}/installed_headers.txt headers)
   list(LENGTH headers count)
   file(GLOB_RECURSE trees ${build}/CMakeFiles/each.dir/*.includes)
@@ -215,21 +218,23 @@ function(check_headers build compile_each)
                         "library):\n  ${leaks}\nMake the dependency public, or the header "
                         "private (ODESTUDY_PRIVATE_HEADERS in CMakeLists.txt).")
   endif()
-  if(compile_each)
-    set(how "compiled")
-  else()
-    set(how "preprocessed")
-  endif()
-  message(STATUS "${count} installed headers ${how} on their own; their ${checked} direct "
+  list(JOIN allowed_dirs ", " allowed_dirs)
+  string(REGEX REPLACE "e$" "" done "${mode}")
+  string(APPEND done "ed")  # preprocessed, compiled
+  message(STATUS "${count} installed headers ${done} on their own; their ${checked} direct "
                  "includes are odestudy's, under ${allowed_dirs}, or standard")
 endfunction()
 
 function(step_headers)
-  check_headers(headers OFF)
+  check_headers(preprocess)
+endfunction()
+
+function(step_headers_together)
+  build_consumer(headers headers_together -DMODE=together)
 endfunction()
 
 function(step_headers_each)
-  check_headers(headers_each ON)
+  check_headers(compile)
 endfunction()
 
 function(step_readme)
@@ -261,8 +266,8 @@ function(step_readme)
   endforeach()
 endfunction()
 
-if(NOT STEP MATCHES "^(install|example|headers|headers_each|readme)$")
-  message(FATAL_ERROR "STEP must be install, example, headers, headers_each or readme, not "
-                      "'${STEP}'")
+if(NOT STEP MATCHES "^(install|example|headers|headers_together|headers_each|readme)$")
+  message(FATAL_ERROR "STEP must be install, example, headers, headers_together, headers_each "
+                      "or readme, not '${STEP}'")
 endif()
 cmake_language(CALL step_${STEP})

@@ -4,7 +4,7 @@
 # package), beside the README's check, which needs no build. Package.headers_each_Slow
 # compiles every header on its own (label slow, out of the default suite).
 set(ODESTUDY_PACKAGE_WORK ${PROJECT_BINARY_DIR}/tests/consumer-work)
-foreach(step install example headers headers_each readme)
+foreach(step install example headers headers_together headers_each readme)
   set(name Package.${step})
   set(labels package)
   if(step STREQUAL "headers_each")
@@ -17,8 +17,10 @@ foreach(step install example headers headers_each readme)
             -P ${CMAKE_CURRENT_LIST_DIR}/package_test.cmake)
   set_tests_properties(${name} PROPERTIES LABELS "${labels}" TIMEOUT 600)
   if(NOT step MATCHES "^(install|readme)$")
-    # Their builds run two compilers at a time.
-    set_tests_properties(${name} PROPERTIES FIXTURES_REQUIRED odestudy_installed PROCESSORS 2)
+    set_tests_properties(${name} PROPERTIES FIXTURES_REQUIRED odestudy_installed)
+  endif()
+  if(step MATCHES "^headers(_each)?$")
+    set_tests_properties(${name} PROPERTIES PROCESSORS 2)  # two compilers at a time
   endif()
 endforeach()
 set_tests_properties(Package.install PROPERTIES FIXTURES_SETUP odestudy_installed)
