@@ -112,9 +112,13 @@ install(TARGETS ${ODESTUDY_EXPORTED_TARGETS} EXPORT odestudyTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 odestudy_install_headers()
 if(ODESTUDY_SANITIZE OR ODESTUDY_FUZZ)
-  # An instrumented static library needs the sanitizer runtimes wherever it is linked.
+  # An instrumented static library needs the sanitizer runtimes wherever it is linked, and the
+  # same flags wherever its headers are compiled: Eigen's inline allocator changes under
+  # -fsanitize=address (handmade aligned blocks), so a vector the library allocates and the
+  # user's code frees would be freed wrongly.
   foreach(flag IN LISTS ODESTUDY_SANITIZER_FLAGS)
     string(REPLACE "," "$<COMMA>" flag "${flag}")
+    target_compile_options(odestudy_core INTERFACE "$<INSTALL_INTERFACE:${flag}>")
     target_link_options(odestudy_core INTERFACE "$<INSTALL_INTERFACE:${flag}>")
   endforeach()
 endif()
