@@ -41,3 +41,5 @@ foreach(check loads gravity diverges implicit drag screenshot bad-value)
   set_tests_properties(Browser.${check} PROPERTIES
     LABELS browser SKIP_RETURN_CODE 77 TIMEOUT 300 RESOURCE_LOCK browser)
 endforeach()
+
+include(${CMAKE_CURRENT_SOURCE_DIR}/consumer/tests.cmake)
