@@ -37,7 +37,8 @@ file(GLOB ODESTUDY_CORE_SOURCES CONFIGURE_DEPENDS
   ${PROJECT_SOURCE_DIR}/problems/cloth/*.cpp
   ${PROJECT_SOURCE_DIR}/integrators/*.cpp
   ${PROJECT_SOURCE_DIR}/integrators/sundials/*.cpp
-  ${PROJECT_SOURCE_DIR}/analysis/*.cpp)
+  ${PROJECT_SOURCE_DIR}/analysis/*.cpp
+  ${PROJECT_SOURCE_DIR}/mesh/*.cpp)
 if(Boost_FOUND)
   file(GLOB ODESTUDY_ODEINT_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/integrators/odeint/*.cpp)
   list(APPEND ODESTUDY_CORE_SOURCES ${ODESTUDY_ODEINT_SOURCES})
@@ -50,7 +51,7 @@ target_compile_options(odestudy_core PRIVATE ${ODESTUDY_WARNINGS})
 # The library's headers are included as "odestudy/<folder>/<file>.hpp", in the tree as when
 # installed, so that a user's own problems/ or analysis/ folder cannot shadow them. In the tree
 # that prefix is a folder of the build whose entries link to the source folders.
-set(ODESTUDY_LIBRARY_FOLDERS problems integrators analysis)
+set(ODESTUDY_LIBRARY_FOLDERS problems integrators analysis mesh)
 set(ODESTUDY_INCLUDE_ROOT ${PROJECT_BINARY_DIR}/include)
 file(MAKE_DIRECTORY ${ODESTUDY_INCLUDE_ROOT}/odestudy)
 foreach(folder ${ODESTUDY_LIBRARY_FOLDERS})
@@ -72,6 +73,20 @@ find_package(OpenMP)
 if(OpenMP_CXX_FOUND)
   target_link_libraries(odestudy_core PUBLIC OpenMP::OpenMP_CXX)
 endif()
+# CGAL (Debian libcgal-dev 5.5, header-only) for the mesher: Delaunay tets, surface I/O and
+# queries. Only mesh/cgal/*.cpp include it, compiled as an object library folded into the core,
+# so that CGAL's flags (-frounding-math for its interval arithmetic) reach no other file and
+# no installed header needs CGAL's. The core links only what CGAL's exact predicates call at
+# run time: GMP and MPFR (CGAL_SetupGMP.cmake's variables).
+find_package(CGAL 5.5 REQUIRED)
+file(GLOB ODESTUDY_CGAL_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/mesh/cgal/*.cpp)
+add_library(odestudy_cgal OBJECT ${ODESTUDY_CGAL_SOURCES})
+target_compile_options(odestudy_cgal PRIVATE ${ODESTUDY_WARNINGS})
+target_include_directories(odestudy_cgal PRIVATE ${ODESTUDY_INCLUDE_ROOT})
+target_link_libraries(odestudy_cgal PRIVATE CGAL::CGAL Eigen3::Eigen fmt::fmt)
+set_target_properties(odestudy_cgal PROPERTIES POSITION_INDEPENDENT_CODE "${BUILD_SHARED_LIBS}")
+target_sources(odestudy_core PRIVATE $<TARGET_OBJECTS:odestudy_cgal>)
+target_link_libraries(odestudy_core PRIVATE ${GMPXX_LIBRARIES} ${MPFR_LIBRARIES} ${GMP_LIBRARIES})
 if(Boost_FOUND)
   target_compile_definitions(odestudy_core PUBLIC ODESTUDY_HAVE_ODEINT=1)
   target_link_libraries(odestudy_core PRIVATE Boost::headers)
@@ -96,7 +111,8 @@ install(TARGETS odestudy_core EXPORT odestudyTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY ${ODESTUDY_LIBRARY_FOLDERS}
-  DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/odestudy FILES_MATCHING PATTERN "*.hpp")
+  DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/odestudy FILES_MATCHING PATTERN "*.hpp"
+  REGEX "mesh/cgal" EXCLUDE)
 install(EXPORT odestudyTargets NAMESPACE odestudy:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/odestudy)
 include(CMakePackageConfigHelpers)
 configure_package_config_file(cmake/odestudyConfig.cmake.in

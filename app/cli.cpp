@@ -34,6 +34,7 @@ int run_cli(int argc, char** argv) {
   add(add_stability);
   add(add_energy);
   add(add_report);
+  add(add_mesh);
   try {
     app.parse(argc, argv);
     set_kernel_threads(

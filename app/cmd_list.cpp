@@ -1,26 +1,35 @@
-// odestudy list [--json]: the problems with their parameters, and the integrators.
+// odestudy list [--json]: the problems with their parameters, the integrators, and the
+// mesher's parameters.
 #include <fmt/format.h>
 
 #include <iostream>
 
 #include "app/common.hpp"
+#include "odestudy/mesh/tet_mesh.hpp"
 
 namespace odestudy::app {
 
 namespace {
 
+nlohmann::json accepted_json(const std::vector<ParameterSpec>& specs) {
+  nlohmann::json accepted = nlohmann::json::object();
+  for (const auto& s : specs) accepted[s.name] = s.accepted();
+  return accepted;
+}
+
+void print_specs(const std::vector<ParameterSpec>& specs) {
+  for (const auto& s : specs)
+    fmt::print("      {:<14} = {:<10} {} ({})\n", s.name, s.default_text(), s.help, s.accepted());
+}
+
 nlohmann::json list_json() {
   nlohmann::json problems = nlohmann::json::array();
   for (const auto& e : problem_registry()) {
-    nlohmann::json params = nlohmann::json::object();
-    nlohmann::json accepted = nlohmann::json::object();
-    params = parameters_json(Parameters(e.parameters));
-    for (const auto& s : e.parameters) accepted[s.name] = s.accepted();
     problems.push_back({{"name", e.name},
                         {"summary", e.summary},
                         {"kind", e.mechanical ? "mechanical" : "first-order"},
-                        {"parameters", params},
-                        {"accepted", accepted},
+                        {"parameters", parameters_json(Parameters(e.parameters))},
+                        {"accepted", accepted_json(e.parameters)},
                         {"has_exact", e.has_exact},
                         {"has_energy", e.has_energy}});
   }
@@ -33,7 +42,12 @@ nlohmann::json list_json() {
                            {"summary", e.info.summary},
                            {"options", parameters_json(Parameters(e.options))}});
   }
-  return {{"problems", problems}, {"integrators", integrators}};
+  const auto mesher = mesh::mesh_parameter_specs();
+  return {
+      {"problems", problems},
+      {"integrators", integrators},
+      {"mesh",
+       {{"parameters", parameters_json(Parameters(mesher))}, {"accepted", accepted_json(mesher)}}}};
 }
 
 void print_table() {
@@ -41,16 +55,16 @@ void print_table() {
   for (const auto& e : problem_registry()) {
     fmt::print("  {:<18} {:<12} {}\n", e.name, e.mechanical ? "mechanical" : "first-order",
                e.summary);
-    for (const auto& s : e.parameters)
-      fmt::print("      {:<14} = {:<10} {} ({})\n", s.name, s.default_text(), s.help, s.accepted());
+    print_specs(e.parameters);
   }
   fmt::print("\nIntegrators (options with --opt name=value):\n");
   for (const auto& e : integrator_registry()) {
     fmt::print("  {:<18} order {:<3} {:<10} {}\n", e.info.name, e.info.order,
                family_name(e.info.family), e.info.summary);
-    for (const auto& s : e.options)
-      fmt::print("      {:<14} = {:<10} {} ({})\n", s.name, s.default_text(), s.help, s.accepted());
+    print_specs(e.options);
   }
+  fmt::print("\nMesher (odestudy mesh --set name=value):\n");
+  print_specs(mesh::mesh_parameter_specs());
 }
 
 }  // namespace

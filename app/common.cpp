@@ -116,6 +116,9 @@ nlohmann::json parameters_json(const Parameters& p) {
       case ParameterKind::real:
         j[s.name] = p.real(s.name);
         break;
+      case ParameterKind::text:
+        j[s.name] = p.string(s.name);
+        break;
     }
   }
   return j;

@@ -67,5 +67,6 @@ Action add_convergence(CLI::App& app);
 Action add_stability(CLI::App& app);
 Action add_energy(CLI::App& app);
 Action add_report(CLI::App& app);
+Action add_mesh(CLI::App& app);
 
 }  // namespace odestudy::app

@@ -57,6 +57,17 @@ ParameterSpec ParameterSpec::choice(std::string name, std::vector<std::string> c
   return s;
 }
 
+ParameterSpec ParameterSpec::text(std::string name, std::string def, std::string accepted,
+                                  std::string help) {
+  ParameterSpec s;
+  s.name = std::move(name);
+  s.kind = ParameterKind::text;
+  s.default_string = std::move(def);
+  s.text_accepted = std::move(accepted);
+  s.help = std::move(help);
+  return s;
+}
+
 namespace {
 
 std::string join(const std::vector<std::string>& items) {
@@ -90,6 +101,8 @@ std::string ParameterSpec::accepted() const {
       return "true or false";
     case ParameterKind::choice:
       return "one of " + join(choices);
+    case ParameterKind::text:
+      return text_accepted;
     default:
       return range_text(*this);
   }
@@ -103,13 +116,18 @@ std::string ParameterSpec::default_text() const {
       return choices.at(static_cast<std::size_t>(default_value));
     case ParameterKind::integer:
       return fmt::format("{}", static_cast<long>(default_value));
+    case ParameterKind::text:
+      return default_string;
     default:
       return fmt::format("{:g}", default_value);
   }
 }
 
 Parameters::Parameters(std::vector<ParameterSpec> specs) : specs_(std::move(specs)) {
-  for (const auto& s : specs_) values_[s.name] = s.default_value;
+  for (const auto& s : specs_) {
+    values_[s.name] = s.default_value;
+    if (s.kind == ParameterKind::text) strings_[s.name] = s.default_string;
+  }
 }
 
 const ParameterSpec& Parameters::spec(const std::string& name) const {
@@ -145,6 +163,9 @@ void Parameters::set(const std::string& name, const std::string& text) {
         }
       }
       throw reject();
+    case ParameterKind::text:
+      strings_[name] = text;
+      return;
     case ParameterKind::integer: {
       long v = 0;
       const char* end = text.data() + text.size();
@@ -166,7 +187,8 @@ void Parameters::set(const std::string& name, const std::string& text) {
 
 void Parameters::set_value(const std::string& name, double value) {
   const ParameterSpec& s = spec(name);
-  const bool ok = s.kind == ParameterKind::choice
+  const bool ok = s.kind == ParameterKind::text ? false
+                  : s.kind == ParameterKind::choice
                       ? value >= 0 && value < static_cast<double>(s.choices.size())
                   : s.kind == ParameterKind::boolean ? (value == 0.0 || value == 1.0)
                                                      : in_range(s, value);
@@ -193,6 +215,11 @@ const std::string& Parameters::choice(const std::string& name) const {
   return spec(name).choices.at(static_cast<std::size_t>(real(name)));
 }
 
+const std::string& Parameters::string(const std::string& name) const {
+  spec(name);
+  return strings_.at(name);
+}
+
 std::string Parameters::text(const std::string& name) const {
   const ParameterSpec& s = spec(name);
   const double v = values_.at(name);
@@ -203,6 +230,8 @@ std::string Parameters::text(const std::string& name) const {
       return s.choices.at(static_cast<std::size_t>(v));
     case ParameterKind::integer:
       return fmt::format("{}", static_cast<long>(v));
+    case ParameterKind::text:
+      return strings_.at(name);
     default:
       return fmt::format("{}", v);
   }

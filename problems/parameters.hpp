@@ -12,7 +12,7 @@
 
 namespace odestudy {
 
-enum class ParameterKind { real, integer, boolean, choice };
+enum class ParameterKind { real, integer, boolean, choice, text };
 
 struct ParameterSpec {
   std::string name;
@@ -22,6 +22,8 @@ struct ParameterSpec {
   double upper = 1e300;
   bool lower_open = false;  // true: the value must be strictly greater than lower
   std::vector<std::string> choices;
+  std::string default_string;  // for text: the default, and what the text must be
+  std::string text_accepted;
   std::string help;
 
   static ParameterSpec real(std::string name, double def, double lower, double upper,
@@ -33,6 +35,9 @@ struct ParameterSpec {
   static ParameterSpec flag(std::string name, bool def, std::string help);
   static ParameterSpec choice(std::string name, std::vector<std::string> choices, std::size_t def,
                               std::string help);
+  // Free text such as a file name; `accepted` says what the text must be.
+  static ParameterSpec text(std::string name, std::string def, std::string accepted,
+                            std::string help);
 
   // What the spec accepts, in words: "a real number > 0", "one of absolute, strain".
   std::string accepted() const;
@@ -60,7 +65,8 @@ class Parameters {
   long integer(const std::string& name) const;
   bool flag(const std::string& name) const;
   const std::string& choice(const std::string& name) const;
-  std::string text(const std::string& name) const;  // the value as typed
+  const std::string& string(const std::string& name) const;  // a text parameter's value
+  std::string text(const std::string& name) const;           // the value as typed
 
   bool has(const std::string& name) const { return values_.count(name) != 0; }
   const std::vector<ParameterSpec>& specs() const { return specs_; }
@@ -69,6 +75,7 @@ class Parameters {
   const ParameterSpec& spec(const std::string& name) const;
   std::vector<ParameterSpec> specs_;
   std::map<std::string, double> values_;
+  std::map<std::string, std::string> strings_;  // the values of text parameters
 };
 
 // Parses "name=value" into its two halves; throws InvalidParameter on a malformed pair.
