@@ -18,9 +18,16 @@ struct MeshFlags {
   bool json = false;
 };
 
+nlohmann::json timings_json(const mesh::MeshTimings& t) {
+  return {{"surface", t.surface},
+          {"points", t.points},
+          {"delaunay", t.delaunay},
+          {"select", t.select},
+          {"finish", t.finish}};
+}
+
 nlohmann::json facts_json(const mesh::TetMesh& m, const mesh::MeshFacts& f) {
   const mesh::MeshStats& s = m.stats;
-  const mesh::MeshTimings& t = m.seconds;
   return {
       {"vertices", f.vertices},
       {"tets", f.tets},
@@ -49,12 +56,8 @@ nlohmann::json facts_json(const mesh::TetMesh& m, const mesh::MeshFacts& f) {
       {"dropped_tets",
        {{"outside", s.dropped_outside}, {"slivers", s.dropped_slivers}, {"flat", s.dropped_flat}}},
       {"kept_for_surface", s.kept_for_surface},
-      {"phase_seconds",
-       {{"surface", t.surface},
-        {"points", t.points},
-        {"delaunay", t.delaunay},
-        {"select", t.select},
-        {"finish", t.finish}}},
+      {"phase_seconds", timings_json(m.seconds)},
+      {"phase_cpu_seconds", timings_json(m.cpu_seconds)},
   };
 }
 

@@ -1,6 +1,7 @@
 // The mesher's cost (mesh/tet_mesh.hpp): one build_tet_mesh of the built-in sphere at a
 // spacing chosen for about 1k, 10k and 100k kept tets, by phase. Counters: tets, vertices,
-// springs, tets per second, and each phase's share of the total time, summed over the
+// springs, tets per second, and each phase's share of the total CPU time of the meshing
+// thread (TetMesh::cpu_seconds, steadier than wall time on a loaded machine), summed over the
 // iterations:
 //   surface_share    checking the surface and building its AABB tree (CGAL)
 //   points_share     the Steiner grid: a distance and an inside query per node (CGAL AABB)
@@ -19,23 +20,27 @@ namespace {
 using odestudy::mesh::MeshOptions;
 using odestudy::mesh::TetMesh;
 
-// The default sphere keeps about 2.9 / s^3 tets at spacing s (measured: 5.2e4 at s = 0.0385 ...
-// see bench/README.md), so s = (2.9 / tets)^(1/3).
-constexpr double kTetsPerInverseCube = 2.9;
+// The default sphere (layer one spacing) keeps about 28.8 (1 + 0.651 s)^3 / s^3 tets at
+// spacing s: the body of radius ~1 + 0.65 s over the volume per tet, fitted to 12955 tets at
+// s = 0.1426 and 112672 at s = 0.0662. Inverted: s = 1 / ((tets / 28.8)^(1/3) - 0.651).
+double spacing_for(double tets) {
+  return 1.0 / (std::cbrt(tets / 28.8) - 0.651);
+}
 
 void BM_MeshSphere(benchmark::State& state) {
   MeshOptions o;
-  o.spacing = std::cbrt(kTetsPerInverseCube / static_cast<double>(state.range(0)));
+  o.spacing = spacing_for(static_cast<double>(state.range(0)));
   double surface = 0, points = 0, delaunay = 0, select = 0, finish = 0, total = 0;
   TetMesh m;
   for (auto _ : state) {
     m = odestudy::mesh::build_tet_mesh(o);
-    surface += m.seconds.surface;
-    points += m.seconds.points;
-    delaunay += m.seconds.delaunay;
-    select += m.seconds.select;
-    finish += m.seconds.finish;
-    total += m.seconds.total;
+    const odestudy::mesh::MeshTimings& t = m.cpu_seconds;
+    surface += t.surface;
+    points += t.points;
+    delaunay += t.delaunay;
+    select += t.select;
+    finish += t.finish;
+    total += t.total();
     benchmark::DoNotOptimize(m.tets.data());
   }
   const auto tets = static_cast<double>(m.tets.size());

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <ctime>
 #include <deque>
 #include <numbers>
 
@@ -76,14 +77,33 @@ MeshOptions mesh_options(const Parameters& p) {
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
+// Adds the wall and CPU time since the last lap to one phase of each timing.
+class PhaseClock {
+ public:
+  PhaseClock(MeshTimings& wall, MeshTimings& cpu) : wall_(wall), cpu_(cpu) {
+    read(wall_t_, cpu_t_);
+  }
+  void lap(double MeshTimings::*phase) {
+    double w = 0, c = 0;
+    read(w, c);
+    wall_.*phase += w - wall_t_;
+    cpu_.*phase += c - cpu_t_;
+    wall_t_ = w;
+    cpu_t_ = c;
+  }
 
-double seconds_since(Clock::time_point& t) {
-  const Clock::time_point now = Clock::now();
-  const double s = std::chrono::duration<double>(now - t).count();
-  t = now;
-  return s;
-}
+ private:
+  static void read(double& wall, double& cpu) {
+    wall =
+        std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+    timespec ts{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    cpu = static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+  }
+  MeshTimings& wall_;
+  MeshTimings& cpu_;
+  double wall_t_ = 0, cpu_t_ = 0;
+};
 
 Vector3d centroid(const std::vector<Vector3d>& x, const std::array<Index, 4>& t) {
   return 0.25 * (x[t[0]] + x[t[1]] + x[t[2]] + x[t[3]]);
@@ -104,10 +124,37 @@ double grid_margin(const MeshOptions& o) {
   return std::max(o.layer * o.spacing, cover_radius(o.spacing, o.jitter)) + o.spacing;
 }
 
+// The unique edges (i < j, ascending) of the tets: each tet's six pairs bucketed by their
+// lower vertex (counting sort), each bucket (a vertex's few upper neighbours) sorted and
+// deduplicated, instead of one sort of all 6 n pairs.
+std::vector<std::array<Index, 2>> unique_edges(const std::vector<std::array<Index, 4>>& tets,
+                                               Index vertices) {
+  std::vector<Index> start(static_cast<std::size_t>(vertices) + 1, 0);
+  auto pairs = [&](auto&& visit) {
+    for (const auto& t : tets)
+      for (int a = 0; a < 4; ++a)
+        for (int b = a + 1; b < 4; ++b) visit(std::min(t[a], t[b]), std::max(t[a], t[b]));
+  };
+  pairs([&](Index i, Index) { ++start[i + 1]; });
+  for (std::size_t v = 0; v < static_cast<std::size_t>(vertices); ++v) start[v + 1] += start[v];
+  std::vector<Index> upper(static_cast<std::size_t>(start.back()));
+  std::vector<Index> fill(start.begin(), start.end() - 1);
+  pairs([&](Index i, Index j) { upper[fill[i]++] = j; });
+  std::vector<std::array<Index, 2>> edges;
+  for (Index i = 0; i < vertices; ++i) {
+    const auto first = upper.begin() + start[i], last = upper.begin() + start[i + 1];
+    std::sort(first, last);
+    for (auto it = first; it != last; ++it)
+      if (it == first || *it != *(it - 1)) edges.push_back({i, *it});
+  }
+  return edges;
+}
+
 }  // namespace
 
 TetMesh build_tet_mesh(const MeshOptions& o) {
-  Clock::time_point t = Clock::now();
+  MeshTimings wall, cpu;
+  PhaseClock clock(wall, cpu);
   // A built-in shape's resolution follows the spacing: refuse a spacing too fine before the
   // surface is made.
   if (o.shape != "mesh")
@@ -117,19 +164,18 @@ TetMesh build_tet_mesh(const MeshOptions& o) {
       o.shape == "mesh"
           ? read_surface(o.file)
           : checked_surface(builtin_shape(o.shape, o.spacing).surface, "shape", o.shape);
-  const double read = seconds_since(t);
+  clock.lap(&MeshTimings::surface);
   TetMesh m = build_tet_mesh(std::move(surface), o);
-  m.seconds.surface += read;
-  m.seconds.total += read;
+  m.seconds.surface += wall.surface;
+  m.cpu_seconds.surface += cpu.surface;
   return m;
 }
 
 TetMesh build_tet_mesh(TriangleMesh surface, const MeshOptions& o) {
   TetMesh m;
-  const Clock::time_point start = Clock::now();
-  Clock::time_point t = start;
+  PhaseClock clock(m.seconds, m.cpu_seconds);
   const SurfaceQuery query(surface);
-  m.seconds.surface = seconds_since(t);
+  clock.lap(&MeshTimings::surface);
 
   // 2. Steiner points.
   const double thickness = o.layer * o.spacing;
@@ -141,7 +187,7 @@ TetMesh build_tet_mesh(TriangleMesh surface, const MeshOptions& o) {
   m.stats.steiner_inside = steiner.inside;
   m.stats.steiner_layer = steiner.layer;
   const std::vector<Vector3d>& x = steiner.points;
-  m.seconds.points = seconds_since(t);
+  clock.lap(&MeshTimings::points);
 
   // 3. Delaunay tets, and the tets containing each surface vertex. Vertices outside the
   // points' hull (at sharp corners) get the nodes around them, and the points are
@@ -151,10 +197,10 @@ TetMesh build_tet_mesh(TriangleMesh surface, const MeshOptions& o) {
   for (std::size_t s = 0; s < surface.vertices.size(); ++s)
     if (dt.containing[s].empty()) uncovered.push_back(surface.vertices[s]);
   if (!uncovered.empty() && o.cover_surface) {
-    m.seconds.delaunay = seconds_since(t);
+    clock.lap(&MeshTimings::delaunay);
     m.stats.added_for_surface =
         cover_vertices(grid, query, uncovered, cover_radius(o.spacing, o.jitter), steiner);
-    m.seconds.points += seconds_since(t);
+    clock.lap(&MeshTimings::points);
     dt = delaunay_tetrahedralize(x, surface.vertices);
   }
   const Index n_tets = static_cast<Index>(dt.tets.size());
@@ -163,7 +209,7 @@ TetMesh build_tet_mesh(TriangleMesh surface, const MeshOptions& o) {
     throw MeshInputError(
         "spacing", fmt::format("{}", o.spacing),
         fmt::format("{} Steiner points make no tet; choose a smaller spacing", x.size()));
-  m.seconds.delaunay += seconds_since(t);
+  clock.lap(&MeshTimings::delaunay);
 
   // 4. Keep the tets whose centroid lies inside the surface grown by the layer.
   std::vector<char> keep(dt.tets.size());
@@ -172,7 +218,7 @@ TetMesh build_tet_mesh(TriangleMesh surface, const MeshOptions& o) {
     keep[k] = query.side(c) == Side::inside || query.squared_distance(c) <= thickness * thickness;
     m.stats.dropped_outside += !keep[k];
   }
-  m.seconds.select = seconds_since(t);
+  clock.lap(&MeshTimings::select);
 
   std::vector<TetQuality> quality(dt.tets.size());
   for (Index k = 0; k < n_tets; ++k) quality[k] = quality_of(x, dt.tets[k]);
@@ -262,16 +308,11 @@ TetMesh build_tet_mesh(TriangleMesh surface, const MeshOptions& o) {
         tet_volume(m.vertices[tet[0]], m.vertices[tet[1]], m.vertices[tet[2]], m.vertices[tet[3]]);
     m.tet_volumes.push_back(v);
     for (Index c : tet) m.lumped_volume[c] += 0.25 * v;
-    for (int a = 0; a < 4; ++a)
-      for (int b = a + 1; b < 4; ++b)
-        m.edges.push_back({std::min(tet[a], tet[b]), std::max(tet[a], tet[b])});
   }
-  std::sort(m.edges.begin(), m.edges.end());
-  m.edges.erase(std::unique(m.edges.begin(), m.edges.end()), m.edges.end());
+  m.edges = unique_edges(m.tets, static_cast<Index>(m.vertices.size()));
   m.surface = std::move(surface);
   for (auto& p : m.surface.vertices) p *= o.scale;
-  m.seconds.finish = seconds_since(t);
-  m.seconds.total = std::chrono::duration<double>(t - start).count();
+  clock.lap(&MeshTimings::finish);
   return m;
 }
 
@@ -333,7 +374,7 @@ MeshFacts mesh_facts(const TetMesh& m, double density) {
     }
     f.embedded_surface_vertices += lowest >= -1e-12 && std::abs(sum - 1.0) <= 1e-12;
   }
-  f.seconds = m.seconds.total;
+  f.seconds = m.seconds.total();
   return f;
 }
 

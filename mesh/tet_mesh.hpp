@@ -85,9 +85,12 @@ struct MeshStats {
   Eigen::Index unused_points = 0;      // Steiner points in no kept tet
 };
 
-// Wall time of each step, in seconds.
+// Time of each step, in seconds: surface (reading, checking, the AABB tree), points,
+// delaunay (with locating the surface vertices and, when needed, covering them), select,
+// finish (anchoring, peeling, compaction, edges, volumes).
 struct MeshTimings {
-  double surface = 0, points = 0, delaunay = 0, select = 0, finish = 0, total = 0;
+  double surface = 0, points = 0, delaunay = 0, select = 0, finish = 0;
+  double total() const { return surface + points + delaunay + select + finish; }
 };
 
 struct TetMesh {
@@ -100,7 +103,8 @@ struct TetMesh {
   TriangleMesh surface;                            // the render surface, in metres
   std::vector<SurfaceEmbedding> embedding;         // per surface vertex
   MeshStats stats;
-  MeshTimings seconds;
+  MeshTimings seconds;      // wall time
+  MeshTimings cpu_seconds;  // the meshing thread's CPU time (steadier on a loaded machine)
 };
 
 // Builds the mesh of the options' surface. Throws MeshInputError naming the parameter at
