@@ -29,12 +29,23 @@ double cover_radius(double spacing, double jitter) {
 
 SteinerGrid steiner_grid(const Box3& box, double spacing, double margin, double jitter,
                          std::uint64_t seed, Index max_nodes) {
-  const Vector3d extent = box.hi - box.lo + Vector3d::Constant(2 * margin);
-  const Eigen::Array3d steps = (extent / spacing).array().floor() + 1.0;
+  // Nodes along each axis at spacing h, the margin growing with h as it does with the spacing.
+  auto steps_at = [&](double h) -> Eigen::Array3d {
+    const Vector3d extent = box.hi - box.lo + Vector3d::Constant(2 * margin * h / spacing);
+    return (extent / h).array().floor() + 1.0;
+  };
+  const Eigen::Array3d steps = steps_at(spacing);
   const double nodes = steps.prod();
   if (!(nodes <= static_cast<double>(max_nodes))) {
-    // The spacing at which the grid would have max_nodes nodes, ignoring the margin's growth.
-    const double suggested = spacing * std::cbrt(nodes / static_cast<double>(max_nodes));
+    // The smallest spacing (to 3 digits, rounded up) whose grid fits: bisection in log h.
+    double lo = spacing, hi = spacing;
+    while (!(steps_at(hi).prod() <= static_cast<double>(max_nodes))) hi *= 2;
+    for (int it = 0; it < 60; ++it) {
+      const double mid = std::sqrt(lo * hi);
+      (steps_at(mid).prod() <= static_cast<double>(max_nodes) ? hi : lo) = mid;
+    }
+    const double unit = std::pow(10.0, std::floor(std::log10(hi)) - 2);
+    const double suggested = std::ceil(hi / unit) * unit;
     throw MeshInputError(
         "spacing", fmt::format("{}", spacing),
         fmt::format("the Steiner grid over the bounding box {:.4g} x {:.4g} x {:.4g} (grown by "

@@ -17,6 +17,7 @@
 
 #include "mesh_fixtures.hpp"
 #include "odestudy/mesh/random.hpp"
+#include "odestudy/mesh/steiner.hpp"
 #include "odestudy/mesh/surface_io.hpp"
 #include "odestudy/mesh/tet_mesh.hpp"
 #include "odestudy/mesh/vtk.hpp"
@@ -542,8 +543,16 @@ TEST(MeshErrors, InputsTheMesherCannotMeshAreNamed) {
   EXPECT_TRUE(error_of([&] { mesh::build_tet_mesh(o); }, "layer").starts_with("surface vertex 0"));
   o = small_options("sphere");
   o.spacing = 1e-3;  // 8e9 nodes
-  EXPECT_TRUE(contains(error_of([&] { mesh::build_tet_mesh(o); }, "spacing"),
-                       "more than max_grid_nodes = 2000000"));
+  const std::string too_fine = error_of([&] { mesh::build_tet_mesh(o); }, "spacing");
+  EXPECT_TRUE(contains(too_fine, "more than max_grid_nodes = 2000000")) << too_fine;
+  // The spacing it suggests fits, with the margin that grows with it.
+  const double suggested = std::stod(too_fine.substr(too_fine.find("spacing >= ") + 11));
+  const mesh::Box3 box{-Vector3d::Ones(), Vector3d::Ones()};
+  const double margin = std::max(1.0, mesh::cover_radius(1.0, 0.5)) + 1.0;  // max(L, R) + s
+  EXPECT_NO_THROW(mesh::steiner_grid(box, suggested, margin * suggested, 0.5, 1, 2'000'000));
+  EXPECT_THROW(
+      mesh::steiner_grid(box, 0.98 * suggested, margin * 0.98 * suggested, 0.5, 1, 2'000'000),
+      mesh::MeshInputError);
   Parameters p(mesh::mesh_parameter_specs());
   p.set("shape", "mesh");
   EXPECT_TRUE(contains(error_of([&] { mesh::mesh_options(p); }), "needs the surface"));
