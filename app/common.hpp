@@ -71,5 +71,6 @@ Action add_stability(CLI::App& app);
 Action add_energy(CLI::App& app);
 Action add_report(CLI::App& app);
 Action add_serve(CLI::App& app);
+Action add_mesh(CLI::App& app);
 
 }  // namespace odestudy::app
