@@ -29,11 +29,13 @@ nlohmann::json vec_json(const Vec& v) {
   return a;
 }
 
-// Column names of the state: positions particle-major first, then velocities.
+// Column names of the state: for particles in 3D (a state y = [x; v]), positions
+// particle-major first, then velocities; otherwise y0, y1, ... (the rotating field's copies).
 std::vector<std::string> state_columns(const Problem& p, Eigen::Index size) {
   std::vector<std::string> names;
   const MechanicalSystem* m = p.mechanical();
-  if (m != nullptr && m->dofs() % 3 == 0 && 2 * m->dofs() == size) {
+  if (dynamic_cast<const MechanicalProblem*>(&p) != nullptr && m->dofs() % 3 == 0 &&
+      2 * m->dofs() == size) {
     const char* axes[] = {"x", "y", "z"};
     for (const char* kind : {"", "v"})
       for (Eigen::Index i = 0; i < m->dofs(); ++i)
