@@ -31,18 +31,26 @@ class MechanicalMethod : public Integrator {
     continuing_ = true;
   }
 
+  // How position Verlet makes its first step x_1 (it needs x_{k-1}, which x_0 lacks).
+  enum class VerletStart {
+    taylor,  // the notes' x_1 = x_0 + h v_0 + h^2/2 a_0: local error O(h^3), global order 2
+    euler,   // a naive x_1 = x_0 + h v_0: its O(h^2) error is a velocity error of O(h), so
+             // the global error is O(h): the method drops to order 1
+  };
+
   // Position Verlet, shared by `verlet` and `verlet-constrained`. First the positions:
   //   a_k = M^{-1} f(t_k, x_k, v_k),  x_{k+1} = 2 x_k - x_{k-1} + h^2 a_k  into w1_,
-  // with the notes' Taylor start x_1 = x_0 + h v_0 + h^2/2 a_0 when the step does not continue
-  // the previous one (w2_ holds x_{k-1}).
-  void verlet_positions(const MechanicalSystem& m, double t, double h, const Vec& y) {
+  // with the start when the step does not continue the previous one (w2_ holds x_{k-1}).
+  void verlet_positions(const MechanicalSystem& m, double t, double h, const Vec& y,
+                        VerletStart start = VerletStart::taylor) {
     const bool restart = !continues(y, h);
     m.split(y, x_, v_);
     m.acceleration(t, x_, v_, a_);
     Vec& x_next = w1_;
     const Vec& x_prev = w2_;
     if (restart) {
-      x_next = x_ + h * v_ + (0.5 * h * h) * a_;
+      x_next = x_ + h * v_;
+      if (start == VerletStart::taylor) x_next += (0.5 * h * h) * a_;
     } else {
       x_next = 2.0 * x_ - x_prev + (h * h) * a_;
     }
