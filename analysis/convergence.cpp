@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -10,16 +11,47 @@
 
 namespace odestudy {
 
+namespace {
+
+// The step of N steps over [0, T], and the time of a local-error point.
+double step_of(double t_end, long steps) {
+  return t_end / static_cast<double>(steps);
+}
+
+}  // namespace
+
 AuditReference audit_reference(const Problem& p, const ConvergenceOptions& o) {
   AuditReference a;
   a.t_end = o.t_end > 0.0 ? o.t_end : p.default_t_end();
-  for (int j = 1; j <= o.samples; ++j)
-    a.times.push_back(a.t_end * static_cast<double>(j) / static_cast<double>(o.samples));
+  if (o.local) {
+    // t = h for every step size of the sweep, in increasing order (finest first).
+    for (int j = o.max_refinements - 1; j >= 0; --j) a.times.push_back(step_of(a.t_end, o.n0 << j));
+  } else {
+    for (int j = 1; j <= o.samples; ++j)
+      a.times.push_back(a.t_end * static_cast<double>(j) / static_cast<double>(o.samples));
+  }
   a.ref = make_reference(p, 0.0, a.times);
   return a;
 }
 
 namespace {
+
+// One step of h = T/steps from the initial state, against the reference at t = h.
+ConvergencePoint measure_local(const Problem& p, Integrator& integrator, const AuditReference& a,
+                               long steps) {
+  ConvergencePoint pt;
+  pt.steps = steps;
+  pt.dt = step_of(a.t_end, steps);
+  const auto at = std::find(a.times.begin(), a.times.end(), pt.dt);
+  const Vec& reference = a.ref.states[static_cast<std::size_t>(at - a.times.begin())];
+  RunResult r = integrate(p, integrator, RunSpec{0.0, pt.dt, 1}, [&](long k, double, const Vec& y) {
+    if (k == 1) pt.error_max = pt.error_final = mixed_error(y, reference);
+  });
+  pt.status = r.status;
+  pt.rhs_evals = r.evals.rhs;
+  if (r.status != RunStatus::ok) pt.note = r.message;
+  return pt;
+}
 
 // One run, with its errors measured at the sample times.
 ConvergencePoint measure(const Problem& p, Integrator& integrator, const AuditReference& a,
@@ -50,8 +82,8 @@ std::optional<double> fit_measure(ConvergenceRow& row, const ConvergenceOptions&
   std::vector<double> x, e;
   for (auto& pt : row.points) {
     if (pt.status != RunStatus::ok) continue;  // its note says why
-    const double roundoff =
-        static_cast<double>(std::max<long>(pt.steps, 1)) * std::numeric_limits<double>::epsilon();
+    const long steps_run = o.local ? 1 : std::max<long>(pt.steps, 1);
+    const double roundoff = static_cast<double>(steps_run) * std::numeric_limits<double>::epsilon();
     const double floor = std::max(row.reference_floor, roundoff);
     std::string note;
     if (!against_rtol && pt.*error > o.max_error) {
@@ -132,13 +164,19 @@ void fit(ConvergenceRow& row, const ConvergenceOptions& o, bool against_rtol) {
 
 ConvergenceRow audit_convergence(const Problem& p, const IntegratorEntry& method,
                                  const AuditReference& a, const ConvergenceOptions& o) {
+  return audit_convergence(p, method, Parameters(method.options), a, o);
+}
+
+ConvergenceRow audit_convergence(const Problem& p, const IntegratorEntry& method,
+                                 const Parameters& options, const AuditReference& a,
+                                 const ConvergenceOptions& o) {
   ConvergenceRow row;
   row.problem = std::string(p.name());
   row.integrator = method.info.name;
   row.reference = a.ref.source;
   row.reference_floor = a.ref.floor;
   row.axis = method.info.adaptive ? "rtol" : "dt";
-  auto probe = method.make(Parameters(method.options));
+  auto probe = method.make(options);
   if (auto why = probe->not_applicable(p)) {
     row.status = "n/a";
     row.reason = *why;
@@ -146,8 +184,13 @@ ConvergenceRow audit_convergence(const Problem& p, const IntegratorEntry& method
   }
   row.status = "ok";
   if (method.info.adaptive) {
+    if (o.local) {
+      row.status = "n/a";
+      row.reason = "adaptive: no fixed step whose local error could be measured";
+      return row;
+    }
     for (double rtol : o.rtols) {
-      Parameters opts(method.options);
+      Parameters opts = options;
       opts.set_value("rtol", rtol);
       opts.set_value("atol", rtol * 1e-3);
       auto integrator = method.make(opts);
@@ -160,13 +203,14 @@ ConvergenceRow audit_convergence(const Problem& p, const IntegratorEntry& method
     fit(row, o, true);
     return row;
   }
-  row.expected_order = probe->expected_order(p);
+  row.expected_order = probe->expected_order(p) + (o.local ? 1 : 0);
   // Refine further (up to max_refinements) while the asymptotic range holds fewer than three
   // points and the errors are still above the floor: a first-order method on a fast
   // oscillator reaches error 1e-2 only at small h.
   for (int j = 0; j < o.max_refinements; ++j) {
-    auto integrator = method.make(Parameters(method.options));
-    row.points.push_back(measure(p, *integrator, a, o.n0 << j, o.samples));
+    auto integrator = method.make(options);
+    row.points.push_back(o.local ? measure_local(p, *integrator, a, o.n0 << j)
+                                 : measure(p, *integrator, a, o.n0 << j, o.samples));
     if (j + 1 < o.refinements) continue;
     for (auto& pt : row.points) pt.used = pt.used_final = false;
     row.reason.clear();

@@ -14,6 +14,12 @@
 // Adaptive methods (CVODE, adaptive ARKODE) have no step to refine; they are audited over a
 // sweep of rtol instead, and the slope of error against rtol (tolerance proportionality,
 // ideally 1) is reported for information, without a verdict.
+//
+// The local error (option `local`): for the same step sizes h = T/N, one step from the initial
+// state, against the reference at t = h. A method of order p makes a local error of order
+// p + 1, which is the expected order then; the global error is of order p because the N = T/h
+// local errors accumulate (the notes' "Fehler akkumulieren sich"). For position Verlet the one
+// step is its start-up step.
 #pragma once
 
 #include <optional>
@@ -36,6 +42,7 @@ struct ConvergenceOptions {
   double floor_factor = 100.0;
   double tolerance = 0.15;
   std::vector<double> rtols = {1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10};
+  bool local = false;  // the error of one step instead of the global error (header comment)
 };
 
 struct ConvergencePoint {
@@ -74,7 +81,11 @@ struct AuditReference {
 };
 AuditReference audit_reference(const Problem& p, const ConvergenceOptions& o);
 
+// The audit of the method with its default options, or with the given ones.
 ConvergenceRow audit_convergence(const Problem& p, const IntegratorEntry& method,
                                  const AuditReference& ref, const ConvergenceOptions& o);
+ConvergenceRow audit_convergence(const Problem& p, const IntegratorEntry& method,
+                                 const Parameters& options, const AuditReference& ref,
+                                 const ConvergenceOptions& o);
 
 }  // namespace odestudy

@@ -12,10 +12,39 @@ namespace odestudy::app {
 namespace {
 
 struct ConvergenceFlags {
-  std::vector<std::string> problems, integrators, sets;
+  std::vector<std::string> problems, integrators, sets, opts;
   std::string csv, t_end;
-  bool json = false, quick = false;
+  bool json = false, quick = false, local = false;
 };
+
+// The options of each selected method: --opt applies to the methods that have the option; an
+// option none of them has is an error, as is a value the method rejects.
+std::vector<Parameters> method_options(const std::vector<const IntegratorEntry*>& methods,
+                                       const std::vector<std::string>& opts) {
+  std::vector<Parameters> options;
+  std::vector<bool> used(opts.size(), false);
+  for (const IntegratorEntry* m : methods) {
+    std::vector<std::string> mine;
+    for (std::size_t i = 0; i < opts.size(); ++i) {
+      std::string key;
+      try {
+        key = split_assignment(opts[i]).first;
+      } catch (const InvalidParameter& e) {
+        throw UsageError(fmt::format("--opt: {}", e.what()));
+      }
+      if (Parameters(m->options).has(key)) {
+        mine.push_back(opts[i]);
+        used[i] = true;
+      }
+    }
+    options.push_back(integrator_options(*m, mine, "", ""));
+  }
+  for (std::size_t i = 0; i < opts.size(); ++i)
+    if (!used[i])
+      throw UsageError(fmt::format("--opt: no selected integrator has an option '{}'",
+                                   split_assignment(opts[i]).first));
+  return options;
+}
 
 nlohmann::json row_json(const ConvergenceRow& r) {
   auto opt = [](const auto& v) { return v ? nlohmann::json(*v) : nlohmann::json(); };
@@ -90,8 +119,10 @@ int convergence(const ConvergenceFlags& f) {
   std::unique_ptr<AtomicFile> csv;
   if (!f.csv.empty()) csv = std::make_unique<AtomicFile>("--csv", f.csv);
 
+  const std::vector<Parameters> options = method_options(methods, f.opts);
   ConvergenceOptions o;
   if (f.quick) o.refinements = 8;
+  o.local = f.local;
   const double t_end =
       f.t_end.empty() ? 0.0
                       : parse_flag("--t-end", f.t_end, ParameterSpec::positive("t-end", 1, ""));
@@ -107,7 +138,8 @@ int convergence(const ConvergenceFlags& f) {
                           {"floor_method", ref.ref.floor_method},
                           {"t_end", ref.t_end},
                           {"parameters", parameters_json(p->parameters())}});
-    for (const auto* m : methods) rows.push_back(audit_convergence(*p, *m, ref, o));
+    for (std::size_t i = 0; i < methods.size(); ++i)
+      rows.push_back(audit_convergence(*p, *methods[i], options[i], ref, o));
   }
 
   if (csv) {
@@ -127,6 +159,10 @@ int convergence(const ConvergenceFlags& f) {
   if (f.json) {
     nlohmann::json out = {
         {"norm", kErrorNormName},
+        {"error", o.local ? "local: one step of h from the initial state, against the reference "
+                            "at t = h; expected order p + 1"
+                          : "global: N = T/h steps over [0, T]"},
+        {"options", f.opts},
         {"asymptotic_range", fmt::format("error <= {:g} and error >= {:g} x max(reference floor, "
                                          "N eps); the verdict uses observed_order_max",
                                          o.max_error, o.floor_factor)},
@@ -137,7 +173,9 @@ int convergence(const ConvergenceFlags& f) {
     std::cout << out.dump(2) << "\n";
     return 0;
   }
-  fmt::print("Convergence-order audit. Error norm: {}.\n", kErrorNormName);
+  fmt::print("Convergence-order audit{}. Error norm: {}.\n",
+             o.local ? " of the local error (one step from the initial state; expected p + 1)" : "",
+             kErrorNormName);
   fmt::print(
       "Order = least-squares slope of log(error) vs log(h) over points with error "
       "<= {:g} and >= {:g} x floor; 'observed' uses the error at T, 'obs(max)' the max "
@@ -183,7 +221,12 @@ Action add_convergence(CLI::App& app) {
   cmd->add_option("--problem", f->problems, "Problem (repeatable; default: all)");
   cmd->add_option("--integrator", f->integrators, "Integrator (repeatable; default: all)");
   cmd->add_option("--set", f->sets, "Problem parameter name=value for the problems that have it");
+  cmd->add_option("--opt", f->opts,
+                  "Integrator option name=value for the integrators that have it (repeatable)");
   cmd->add_option("--t-end", f->t_end, "End time of every run (default: per problem)");
+  cmd->add_flag("--local", f->local,
+                "Audit the local error: one step of each h = T/N from the initial state "
+                "(expected order p + 1)");
   cmd->add_option("--csv", f->csv, "Also write every point as CSV to this file");
   cmd->add_flag("--quick", f->quick, "Fewer refinements (8 instead of 11)");
   cmd->add_flag("--json", f->json, "Machine-readable output on stdout");
