@@ -335,8 +335,9 @@ void constraint_rows(EnergyReport& report, const IntegratorEntry& method, const 
       "{} on the default cloth with links=rigid, dt = 0.5 / omega_max = {:.3g} s, t_end = {:g} "
       "s; violation = max relative link error after the projection",
       method.info.name, dt, static_cast<double>(steps) * dt);
+  // 0 sweeps: plain Verlet, the baseline (the links are then only the cloth's springs).
   for (long sweeps :
-       o.quick ? std::vector<long>{1, 4, 16} : std::vector<long>{1, 2, 4, 8, 16, 32}) {
+       o.quick ? std::vector<long>{0, 1, 4, 16} : std::vector<long>{0, 1, 2, 4, 8, 16, 32}) {
     if (o.progress) o.progress(fmt::format("constraints: {} sweeps", sweeps));
     Parameters options(method.options);
     options.set_value("iterations", static_cast<double>(sweeps));
@@ -434,7 +435,9 @@ EnergyReport energy_report(const std::vector<std::string>& problems,
         if (planned.sweep) sweep_rows.push_back(row);
         report.rows.push_back(std::move(row));
       }
-      if (!options.dt) report.orders.push_back(fit_order(sweep_rows, *problem, *method));
+      // An adaptive method's error follows its tolerance, not the output step of the sweep.
+      if (!options.dt && !method->info.adaptive)
+        report.orders.push_back(fit_order(sweep_rows, *problem, *method));
       if (name == "cloth" && method->info.name == "verlet-constrained")
         constraint_rows(report, *method, options);
     }

@@ -19,8 +19,9 @@
 //   bounded             otherwise: a symplectic method's error oscillates about a level it
 //                       reaches early and keeps, so both quarters have the same mean and the
 //                       same spread.
-// For the methods whose error stays bounded at every step size the order of max |e| in h is
-// fitted (points below 100 N eps are left out as round-off).
+// For the fixed-step methods whose error stays bounded at every step size the order of max |e|
+// in h is fitted (points below 100 N eps are left out as round-off); the others say why not.
+// Adaptive methods have no order row: their error follows the tolerance, not the step.
 //
 // Numerical damping. The same problem at rest, without damping and external loads (kd = 0,
 // g = 0, spin = 0, stretch = 0 where the problem has those parameters), is started displaced
@@ -33,7 +34,8 @@
 // atan(omega h)).
 //
 // Constraint relaxation. verlet-constrained on the cloth with rigid links, for several numbers
-// of Gauss-Seidel sweeps: the largest and the final relative link violation of the run.
+// of Gauss-Seidel sweeps, 0 (plain Verlet, the links only springs) the baseline: the largest and
+// the final relative link violation of the run.
 #pragma once
 
 #include <algorithm>

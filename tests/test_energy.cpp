@@ -121,7 +121,20 @@ TEST(EnergyReport, OrdersOfTheSymplecticMethods) {
   }
 }
 
-// More Gauss-Seidel sweeps leave less link violation.
+// An adaptive method's energy error follows its tolerance, not the sweep's output step: it
+// gets no order row (a fixed-step method does, fitted or with the reason why not).
+TEST(EnergyReport, AdaptiveMethodsHaveNoOrderRow) {
+  EnergyOptions o;
+  o.quick = true;
+  const EnergyReport report =
+      energy_report({"rotating-field"},
+                    {find_integrator("cvode-bdf"), find_integrator("explicit-euler")}, true, o);
+  ASSERT_EQ(report.orders.size(), 1u);
+  EXPECT_EQ(report.orders[0].integrator, "explicit-euler");
+  EXPECT_NE(report.orders[0].note.find("growing"), std::string::npos) << report.orders[0].note;
+}
+
+// More Gauss-Seidel sweeps leave less link violation; 0 sweeps (plain Verlet) is the baseline.
 TEST(EnergyReport, ConstraintRelaxationImprovesWithSweeps) {
   EnergyOptions o;
   o.quick = true;
@@ -130,6 +143,7 @@ TEST(EnergyReport, ConstraintRelaxationImprovesWithSweeps) {
   const EnergyReport report =
       energy_report({"cloth"}, {find_integrator("verlet-constrained")}, true, o);
   ASSERT_GE(report.constraints.size(), 3u);
+  EXPECT_EQ(report.constraints.front().iterations, 0);
   for (std::size_t i = 1; i < report.constraints.size(); ++i) {
     ASSERT_TRUE(report.constraints[i].max_violation.has_value());
     EXPECT_LT(*report.constraints[i].max_violation, *report.constraints[i - 1].max_violation);
