@@ -46,6 +46,7 @@ struct Cap {
 };
 constexpr Cap kCaps[] = {
     {"n", 3},              // cloth particles per side: n^2 particles
+    {"points", 50},        // copies of the rotating field (its ensemble of initial states)
     {"iterations", 50},    // constraint projection sweeps per step
     {"cg_max_iter", 200},  // CG iterations per step
     {"newton_max", 50},    // Newton iterations per step

@@ -112,7 +112,7 @@ const ProblemEntry& rotating_field_entry() {
       {ParameterSpec::positive("omega", 1.0, "angular velocity"),
        ParameterSpec::real("y1", 1.0, -1e300, 1e300, false, "initial y1 (centre of the ensemble)"),
        ParameterSpec::real("y2", 0.0, -1e300, 1e300, false, "initial y2 (centre of the ensemble)"),
-       ParameterSpec::integer("points", 1, 1, 100000,
+       ParameterSpec::integer("points", 1, 1, 10000,
                               "initial states: 1 (y1, y2), or N copies started evenly on the "
                               "circle of the given radius about (y1, y2)"),
        ParameterSpec::positive("radius", 0.1, "radius of the ensemble's circle (points > 1)")},
