@@ -242,6 +242,12 @@ int report(bool quick, const std::string& out) {
     meta.stream() << machine_json(quick, failed).dump(2) << "\n";
     meta.commit();
   }
+  {
+    // The command of every job, as the pages print it under the figures its data made.
+    AtomicFile manifest("--out", (data / "jobs.json").string());
+    manifest.stream() << jobs_manifest(quick).dump(2) << "\n";
+    manifest.commit();
+  }
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   fmt::print("report: {} jobs in {:.0f} s, data in {}\n", all.size(), seconds, data.string());

@@ -2,7 +2,7 @@
 
 #include <fmt/format.h>
 
-#include <cmath>
+#include <tuple>
 #include <utility>
 
 namespace odestudy::app {
@@ -11,104 +11,203 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string num(double v) {
-  return fmt::format("{}", v);
+using Args = std::vector<std::string>;
+
+// Builds the list: every job is `odestudy ARGS` with its stdout in a data file, and its
+// other files (--trajectory, --csv) under `data`.
+class JobList {
+ public:
+  JobList(bool quick, fs::path data) : quick_(quick), data_(std::move(data)) {}
+
+  // A sweep printing JSON: `odestudy ARGS --json [--quick] > NAME.json`.
+  void sweep(const std::string& part, const std::string& name, Args args) {
+    args.push_back("--json");
+    if (quick_) args.push_back("--quick");
+    jobs_.push_back({part, name + ".json", std::move(args)});
+  }
+  // A sweep that also writes its points as CSV (`--csv NAME.csv`).
+  void sweep_with_csv(const std::string& part, const std::string& name, Args args) {
+    args.insert(args.end(), {"--csv", file(name + ".csv")});
+    sweep(part, name, std::move(args));
+  }
+  // One run with its trajectory and summary:
+  // `odestudy run ARGS --trajectory NAME.csv --json > NAME.json`.
+  void trajectory(const std::string& part, const std::string& name, Args args) {
+    args.insert(args.begin(), "run");
+    args.insert(args.end(), {"--trajectory", file(name + ".csv"), "--json"});
+    jobs_.push_back({part, name + ".json", std::move(args)});
+  }
+  // One run, its summary only: `odestudy run ARGS --json > NAME.json`.
+  void summary(const std::string& part, const std::string& name, Args args) {
+    args.insert(args.begin(), "run");
+    args.push_back("--json");
+    jobs_.push_back({part, name + ".json", std::move(args)});
+  }
+
+  bool quick() const { return quick_; }
+  std::vector<Job> take() { return std::move(jobs_); }
+
+ private:
+  std::string file(const std::string& name) const { return (data_ / name).string(); }
+  bool quick_;
+  fs::path data_;
+  std::vector<Job> jobs_;
+};
+
+Args join(Args a, const Args& b) {
+  a.insert(a.end(), b.begin(), b.end());
+  return a;
+}
+
+// The convergence page: the audit per problem (the appendix tables), the local error of one
+// step beside the global error, and Verlet with a naive start.
+void convergence_jobs(JobList& j) {
+  for (const char* p : {"exponential-decay", "rotating-field", "damped-spring", "cloth"})
+    j.sweep_with_csv("convergence", fmt::format("convergence_{}", p),
+                     {"convergence", "--problem", p});
+  j.sweep("convergence", "convergence_local",
+          {"convergence", "--problem", "rotating-field", "--local", "--integrator",
+           "explicit-euler", "--integrator", "midpoint", "--integrator", "rk4"});
+  j.sweep("convergence", "convergence_verlet-start",
+          {"convergence", "--problem", "damped-spring", "--integrator", "verlet", "--opt",
+           "start=euler"});
+}
+
+// The stability page: the bisections per test, and the runs its figures draw.
+void stability_jobs(JobList& j) {
+  for (const char* t : {"linear", "oscillator", "decay", "rotating", "spring", "cloth"})
+    j.sweep("stability", fmt::format("stability_{}", t), {"stability", "--test", t});
+  // The anchored, over-damped spring (kd = 10): explicit Euler smooth (h = 0.05), in the band
+  // between overshoot (h = 0.208) and explosion (h = 0.225), and past it; symplectic Euler below
+  // and above its limit (0.183) and Verlet past its own (0.098); the implicit methods past
+  // explicit Euler's explosion; a fine RK4 run as the reference.
+  const Args spring = {"--problem", "damped-spring", "--set", "anchored=true",
+                       "--set",     "spin=0",        "--set", "kd=10"};
+  for (const auto& [m, dt, t_end] : std::vector<std::tuple<std::string, std::string, std::string>>{
+           {"explicit-euler", "0.05", "6.6"},
+           {"explicit-euler", "0.22", "6.6"},
+           {"explicit-euler", "0.25", "6.5"},
+           {"symplectic-euler", "0.1", "6.5"},
+           {"symplectic-euler", "0.19", "6.65"},
+           {"verlet", "0.1", "6.5"},
+           {"implicit-euler-cg", "0.25", "6.5"},
+           {"baraff-witkin", "0.25", "6.5"},
+           {"implicit-euler", "0.25", "6.5"}})
+    j.trajectory("stability", fmt::format("stability_spring_{}_{}", m, dt),
+                 join(spring, {"--integrator", m, "--dt", dt, "--t-end", t_end}));
+  j.trajectory(
+      "stability", "stability_spring_reference",
+      join(spring, {"--integrator", "rk4", "--dt", "0.001", "--t-end", "6.6", "--every", "10"}));
+  // Exponential decay at the k of the bisection (k = 4): k h = 0.5 (smooth), 1.5 (oscillating),
+  // 2.5 (diverging), twelve steps each.
+  for (const auto& [dt, t_end] : std::vector<std::pair<std::string, std::string>>{
+           {"0.125", "1.5"}, {"0.375", "4.5"}, {"0.625", "7.5"}})
+    for (const char* m : {"explicit-euler", "implicit-euler"})
+      j.trajectory("stability", fmt::format("stability_decay_{}_{}", m, dt),
+                   {"--problem", "exponential-decay", "--set", "k=4", "--integrator", m, "--dt", dt,
+                    "--t-end", t_end});
+  // The rotating field's phase portrait: the lecture's methods, 200 steps of h = 0.1.
+  for (const char* m : {"explicit-euler", "midpoint", "rk4", "verlet", "implicit-euler"})
+    j.trajectory(
+        "stability", fmt::format("stability_rotating_{}", m),
+        {"--problem", "rotating-field", "--integrator", m, "--dt", "0.1", "--t-end", "20"});
+}
+
+// The energy page: the energy study per problem, an ensemble of initial states carried by the
+// oscillator (phase-space area), and the modified energy of the symplectic methods.
+void energy_jobs(JobList& j) {
+  for (const char* p : {"rotating-field", "damped-spring", "cloth"})
+    j.sweep("energy", fmt::format("energy_{}", p), {"energy", "--problem", p});
+  for (const char* m :
+       {"explicit-euler", "implicit-euler", "symplectic-euler", "implicit-midpoint"})
+    j.trajectory("energy", fmt::format("energy_blob_{}", m),
+                 {"--problem", "rotating-field", "--set", "points=32", "--set", "radius=0.25",
+                  "--integrator", m, "--dt", "0.1", "--t-end", "12.5", "--every", "5"});
+  for (const char* m : {"symplectic-euler", "velocity-verlet"})
+    j.trajectory(
+        "energy", fmt::format("energy_modified_{}", m),
+        {"--problem", "rotating-field", "--integrator", m, "--dt", "0.5", "--t-end", "50"});
+}
+
+// The cloth page: the explicit methods on the undamped cloth, the blow-up as it happens, large
+// implicit steps and their numerical damping, the falling cloth, constraint projection, and
+// the CG iterations of the implicit step.
+void cloth_jobs(JobList& j) {
+  const std::string undamped_end = j.quick() ? "0.5" : "1.5";
+  for (const char* m : {"explicit-euler", "midpoint", "heun", "symplectic-euler"})
+    j.trajectory("cloth", fmt::format("cloth_undamped_{}", m),
+                 {"--problem", "cloth", "--set", "kd=0", "--integrator", m, "--dt", "0.0002",
+                  "--t-end", undamped_end, "--every", "10"});
+  // Symplectic Euler at 2.5 times its limit with the default dampers: every step to the end.
+  j.trajectory(
+      "cloth", "cloth_blowup",
+      {"--problem", "cloth", "--integrator", "symplectic-euler", "--dt", "0.002", "--t-end", "1"});
+  for (const auto& [m, dt, every] : std::vector<std::tuple<std::string, std::string, std::string>>{
+           {"symplectic-euler", "0.0005", "500"},
+           {"implicit-euler-cg", "0.01", "25"},
+           {"baraff-witkin", "0.01", "25"}})
+    j.trajectory(
+        "cloth", fmt::format("cloth_hang_{}", m),
+        {"--problem", "cloth", "--integrator", m, "--dt", dt, "--t-end", "1", "--every", every});
+  // Numerical damping: the undamped cloth, so that every loss of energy is the method's.
+  const std::string damping_end = j.quick() ? "0.5" : "2";
+  for (const auto& [m, dt, every] : std::vector<std::tuple<std::string, std::string, std::string>>{
+           {"symplectic-euler", "0.0005", "20"},
+           {"implicit-euler-cg", "0.001", "10"},
+           {"implicit-euler-cg", "0.01", "1"}})
+    j.trajectory("cloth", fmt::format("cloth_damping_{}_{}", m, dt),
+                 {"--problem", "cloth", "--set", "kd=0", "--integrator", m, "--dt", dt, "--t-end",
+                  damping_end, "--every", every});
+  for (const auto& [m, dt, every] : std::vector<std::tuple<std::string, std::string, std::string>>{
+           {"velocity-verlet", "0.0005", "500"},
+           {"verlet-constrained", "0.0005", "500"},
+           {"implicit-euler-cg", "0.002", "125"}})
+    j.trajectory("cloth", fmt::format("cloth_fall_{}", m),
+                 {"--problem", "cloth", "--set", "pinned=none", "--set", "obstacle=sphere",
+                  "--integrator", m, "--dt", dt, "--t-end", "1", "--every", every});
+  j.sweep("cloth", "cloth_constraints",
+          {"energy", "--problem", "cloth", "--integrator", "verlet-constrained"});
+  // CG iterations against h omega_max: h at the default stiffness, the stiffness at h = 0.01
+  // (all three ks scaled together, as the stability study does), and the notes' K without the
+  // definiteness fix.
+  const Args cg = {"--problem", "cloth", "--set", "kd=0", "--integrator", "implicit-euler-cg"};
+  for (const char* dt : {"0.002", "0.01", "0.05"})
+    j.summary("cloth", fmt::format("cloth_cg_h{}", dt), join(cg, {"--dt", dt, "--t-end", "0.4"}));
+  for (const auto& [ks, shear, bend] :
+       std::vector<std::tuple<std::string, std::string, std::string>>{{"1000", "100", "10"},
+                                                                      {"30000", "3000", "300"}})
+    j.summary("cloth", fmt::format("cloth_cg_ks{}", ks),
+              join(cg, {"--set", "ks_structural=" + ks, "--set", "ks_shear=" + shear, "--set",
+                        "ks_bend=" + bend, "--dt", "0.01", "--t-end", "0.4"}));
+  for (const char* dt : {"0.01", "0.05"})
+    j.summary("cloth", fmt::format("cloth_cg_indefinite_h{}", dt),
+              join(cg, {"--opt", "definite=false", "--dt", dt, "--t-end", "0.4"}));
 }
 
 }  // namespace
 
 std::vector<Job> report_jobs(bool quick, const fs::path& data) {
-  std::vector<Job> j;
-  const std::string q = quick ? "--quick" : "";
-  auto with_quick = [&](std::vector<std::string> a) {
-    if (quick) a.push_back(q);
-    return a;
-  };
-  j.push_back(
-      {"convergence", "convergence.json",
-       with_quick({"convergence", "--json", "--csv", (data / "convergence.csv").string()})});
-  j.push_back({"stability", "stability.json", with_quick({"stability", "--json"})});
-  j.push_back({"energy", "energy.json", with_quick({"energy", "--json"})});
+  JobList j(quick, data);
+  convergence_jobs(j);
+  stability_jobs(j);
+  energy_jobs(j);
+  cloth_jobs(j);
+  return j.take();
+}
 
-  auto traj = [&](const std::string& part, const std::string& file, std::vector<std::string> a) {
-    a.insert(a.begin(), "run");
-    a.push_back("--trajectory");
-    a.push_back((data / file).string());
-    j.push_back({part, "", a});
-  };
-  // Decay: explicit Euler at k h = 0.5 (smooth), 1.5 (oscillating), 2.5 (diverging), beside
-  // implicit Euler.
-  for (double kh : {0.5, 1.5, 2.5})
-    for (const char* m : {"explicit-euler", "implicit-euler"})
-      traj("stability", fmt::format("decay_{}_{}.csv", m, kh),
-           {"--problem", "exponential-decay", "--integrator", m, "--dt", num(kh), "--t-end",
-            num(12 * kh)});
-  // The rotating field's phase portrait: 200 steps of h = 0.1.
-  for (const char* m : {"explicit-euler", "rk4", "verlet", "implicit-euler", "implicit-midpoint"})
-    traj("stability", fmt::format("rotating_{}.csv", m),
-         {"--problem", "rotating-field", "--integrator", m, "--dt", "0.1", "--t-end", "20"});
-  // The anchored, over-damped spring (kd = 10): the exact motion creeps back to the rest
-  // length without overshoot; explicit Euler overshoots it from h = 0.208 and explodes from
-  // h = 0.225 (`odestudy stability --test spring` measures both).
-  const std::vector<std::string> spring = {"--problem", "damped-spring", "--set", "anchored=true",
-                                           "--set",     "spin=0",        "--set", "kd=10"};
-  for (const auto& [dt, t_end] : std::vector<std::pair<const char*, const char*>>{
-           {"0.05", "6.6"}, {"0.22", "6.6"}, {"0.25", "6.5"}}) {
-    auto a = spring;
-    a.insert(a.end(), {"--integrator", "explicit-euler", "--dt", dt, "--t-end", t_end});
-    traj("stability", fmt::format("spring_explicit-euler_{}.csv", dt), a);
-  }
-  {
-    auto a = spring;
-    a.insert(a.end(), {"--integrator", "rk4", "--dt", "0.001", "--t-end", "6", "--every", "10"});
-    traj("stability", "spring_reference.csv", a);
-  }
-  // Energy against time: the undamped spring and the undamped cloth.
-  for (const char* m : {"explicit-euler", "symplectic-euler", "verlet", "velocity-verlet", "rk4",
-                        "implicit-euler", "implicit-midpoint"})
-    traj("energy", fmt::format("energy_spring_{}.csv", m),
-         {"--problem", "damped-spring", "--set", "kd=0", "--integrator", m, "--dt", "0.05",
-          "--t-end", quick ? "20" : "100", "--every", "2"});
-  for (const char* m :
-       {"symplectic-euler", "velocity-verlet", "rk4", "implicit-euler-cg", "baraff-witkin"})
-    traj("energy", fmt::format("energy_cloth_{}.csv", m),
-         {"--problem", "cloth", "--set", "kd=0", "--integrator", m, "--dt", "0.0005", "--t-end",
-          quick ? "0.2" : "1", "--every", "10"});
-  // Cloth snapshots: hanging (corners pinned) and falling onto a sphere.
-  struct Snap {
-    const char* name;
-    const char* method;
-    const char* dt;
-    std::vector<std::string> sets;
-  };
-  const std::vector<std::string> hang = {};
-  const std::vector<std::string> fall = {"pinned=none", "obstacle=sphere"};
-  const std::vector<Snap> snaps = {
-      {"hang_stable", "symplectic-euler", "0.0005", hang},
-      {"hang_unstable", "symplectic-euler", "0.002", hang},
-      {"hang_implicit-euler-cg", "implicit-euler-cg", "0.01", hang},
-      {"hang_baraff-witkin", "baraff-witkin", "0.01", hang},
-      {"fall_velocity-verlet", "velocity-verlet", "0.0005", fall},
-      {"fall_verlet-constrained", "verlet-constrained", "0.0005", fall},
-      {"fall_implicit-euler-cg", "implicit-euler-cg", "0.002", fall},
-  };
-  for (const auto& s : snaps) {
-    std::vector<std::string> a = {"--problem", "cloth", "--integrator", s.method,
-                                  "--dt",      s.dt,    "--t-end",      "1"};
-    for (const auto& v : s.sets) a.insert(a.end(), {"--set", v});
-    // Five snapshots; every step for a run expected to blow up, so that its last moments show.
-    const long steps = std::lround(1.0 / std::stod(s.dt));
-    a.insert(a.end(), {"--every", std::string(s.name).find("unstable") != std::string::npos
-                                      ? std::string("1")
-                                      : std::to_string(steps / 4)});
-    traj("cloth", fmt::format("cloth_{}.csv", s.name), a);
-    // The run summary (status, divergence step, penetration) beside the trajectory.
-    a.insert(a.begin(), "run");
-    a.push_back("--json");
-    j.push_back({"cloth", fmt::format("cloth_{}.json", s.name), a});
-  }
-  // Constraint relaxation is part of `odestudy energy` (energy.json).
-  return j;
+std::string job_command(const Job& job) {
+  return fmt::format("odestudy {}{}", fmt::join(job.args, " "),
+                     job.output.empty() ? "" : " > " + job.output);
+}
+
+nlohmann::json jobs_manifest(bool quick) {
+  nlohmann::json list = nlohmann::json::array();
+  for (const Job& job : report_jobs(quick, fs::path()))
+    list.push_back({{"part", job.part},
+                    {"output", job.output},
+                    {"args", job.args},
+                    {"command", job_command(job)}});
+  return list;
 }
 
 }  // namespace odestudy::app

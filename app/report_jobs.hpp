@@ -4,6 +4,8 @@
 // prints under the figure it made.
 #pragma once
 
+#include <nlohmann/json.hpp>
+
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -19,5 +21,12 @@ struct Job {
 // The report's jobs, their files (--trajectory, --csv) under `data`; --quick: reduced sweeps
 // and shorter runs.
 std::vector<Job> report_jobs(bool quick, const std::filesystem::path& data);
+
+// The command line a user types for a job: `odestudy ARGS [> OUTPUT]`.
+std::string job_command(const Job& job);
+
+// The jobs as the pages print them, with their files relative to the data directory (the
+// report writes it as data/jobs.json): [{part, output, args, command}].
+nlohmann::json jobs_manifest(bool quick);
 
 }  // namespace odestudy::app
