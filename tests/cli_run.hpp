@@ -18,11 +18,12 @@ struct CliOutcome {
   std::string out, err;
 };
 
-inline CliOutcome run_cli(const std::string& args) {
+// Runs a shell command line: exit code, stdout and stderr.
+inline CliOutcome run_shell(const std::string& command) {
   namespace fs = std::filesystem;
   const fs::path err_file =
       fs::temp_directory_path() / ("odestudy_cli_run_err_" + std::to_string(::getpid()));
-  const std::string cmd = std::string(ODESTUDY_CLI) + " " + args + " 2>" + err_file.string();
+  const std::string cmd = command + " 2>" + err_file.string();
   CliOutcome o;
   FILE* pipe = ::popen(cmd.c_str(), "r");
   std::array<char, 4096> buf{};
@@ -34,6 +35,10 @@ inline CliOutcome run_cli(const std::string& args) {
   o.err.assign(std::istreambuf_iterator<char>(in), {});
   fs::remove(err_file);
   return o;
+}
+
+inline CliOutcome run_cli(const std::string& args) {
+  return run_shell(std::string(ODESTUDY_CLI) + " " + args);
 }
 
 }  // namespace odestudy::testing

@@ -1,5 +1,7 @@
-// `odestudy report --quick` into a temporary directory: every page links only figures and
-// data files that exist and are well formed.
+// `odestudy report --quick` into a temporary directory: every page links only figures, pages
+// and data files that exist and are well formed (no performance.md: the benchmarks did not
+// run), and every number its paragraphs quote comes from those data files
+// (tests/report_check.py, also run on the committed pages by tests/test_report_pages.cpp).
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
@@ -41,7 +43,7 @@ TEST(Report, QuickReportLinksOnlyWellFormedFiles) {
   }
   int figures = 0;
   for (const auto& target : linked) {
-    if (target == "performance.md" || target.back() == '/') continue;  // bench report, folders
+    if (target.back() == '/') continue;  // folders
     const fs::path p = dir / target;
     ASSERT_TRUE(fs::exists(p)) << target;
     if (p.extension() == ".png") {
@@ -72,6 +74,13 @@ TEST(Report, QuickReportLinksOnlyWellFormedFiles) {
     }
   }
   EXPECT_GE(data_files, 30);
+  // Every figure's command is a job of this report, and the report ran all of them.
+  const std::string meta = slurp(dir / "data" / "meta.json");
+  EXPECT_TRUE(nlohmann::json::parse(meta)["failed_parts"].empty()) << meta;
+  const auto checked =
+      odestudy::testing::run_shell(std::string("/usr/bin/python3 ") + ODESTUDY_SOURCE_DIR +
+                                   "/tests/report_check.py numbers " + dir.string());
+  EXPECT_EQ(checked.code, 0) << checked.out;
   fs::remove_all(dir);
 }
 
