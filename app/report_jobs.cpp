@@ -118,6 +118,12 @@ void stability_jobs(JobList& j) {
 void energy_jobs(JobList& j) {
   for (const char* p : {"rotating-field", "damped-spring", "cloth"})
     j.sweep("energy", fmt::format("energy_{}", p), {"energy", "--problem", p});
+  // The lecture's methods on the undamped spinning spring, omega h = 0.45, every tenth step to
+  // t = 1000 s (about 700 periods): the energy error from the first steps on, for log axes.
+  for (const char* m : {"explicit-euler", "midpoint", "rk4", "verlet", "implicit-euler"})
+    j.trajectory("energy", fmt::format("energy_spring_{}", m),
+                 {"--problem", "damped-spring", "--set", "kd=0", "--integrator", m, "--dt", "0.1",
+                  "--t-end", j.quick() ? "100" : "1000", "--every", "10"});
   for (const char* m :
        {"explicit-euler", "implicit-euler", "symplectic-euler", "implicit-midpoint"})
     j.trajectory("energy", fmt::format("energy_blob_{}", m),

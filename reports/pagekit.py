@@ -192,6 +192,20 @@ def legend_outside(ax, **kw):
                      fontsize=8, **kw)
 
 
+def finish(ax, xlabel, ylabel, title=None, grid=True):
+    """Labels (with units), the title, a light grid and the legend outside the axes; returns
+    the axes' figure for Section.figure."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    if title:
+        ax.set_title(title)
+    if grid:
+        ax.grid(True, which="both", alpha=0.3)
+    if ax.get_legend_handles_labels()[0]:
+        legend_outside(ax)
+    return ax.figure
+
+
 # ------------------------------------------------------------------ pages
 
 

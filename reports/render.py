@@ -15,8 +15,8 @@ import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-from pagekit import (HAVE_MPL, GENERATED, Data, Derived, Page, atomic_write, fmt,  # noqa: E402
-                     legend_outside, method_style, table)
+from pagekit import (HAVE_MPL, GENERATED, Data, Derived, Page, atomic_write, finish,  # noqa: E402
+                     fmt, legend_outside, method_style, table)
 
 if HAVE_MPL:
     import matplotlib.pyplot as plt
@@ -90,12 +90,8 @@ def convergence_page(data):
                     ax.loglog([p["dt"] for p in pts], [p["error_max"] for p in pts], ls=ls, ms=4,
                               mfc="none" if ls == "--" else None, label=f"{m}, {what}",
                               **method_style(m))
-            ax.set_xlabel("step h [s]")
-            ax.set_ylabel("error, mixed norm [-]")
-            ax.set_title("rotating field: one step against the whole run")
-            ax.grid(True, which="both", alpha=0.3)
-            legend_outside(ax)
-            return fig
+            return finish(ax, "step h [s]", "error, mixed norm [-]",
+                          "rotating field: one step against the whole run")
 
         s.figure("convergence_local_global", draw,
                  ["convergence_local.json", "convergence_rotating-field.json"])
@@ -191,12 +187,8 @@ def convergence_page(data):
                 pts = ok_points(r)
                 ax.loglog([p["dt"] for p in pts], [p["error_max"] for p in pts], ls=ls, ms=4,
                           label=label, **method_style("verlet", mfc="none" if ls == "--" else None))
-            ax.set_xlabel("step h [s]")
-            ax.set_ylabel("max error over samples, mixed norm [-]")
-            ax.set_title("Verlet on the spring: the start decides the order")
-            ax.grid(True, which="both", alpha=0.3)
-            legend_outside(ax)
-            return fig
+            return finish(ax, "step h [s]", "max error over samples, mixed norm [-]",
+                          "Verlet on the spring: the start decides the order")
 
         s.figure("convergence_verlet_start", draw,
                  ["convergence_damped-spring.json", "convergence_verlet-start.json"])
@@ -258,12 +250,8 @@ def convergence_page(data):
                                 xytext=(0.3, 0.72), textcoords="axes fraction", fontsize=7,
                                 color=method_style("rk4")["color"],
                                 arrowprops={"arrowstyle": "->", "color": method_style("rk4")["color"]})
-            ax.set_xlabel("step h [s]")
-            ax.set_ylabel("max error over samples, mixed norm [-]")
-            ax.set_title("small cloth, default dampers")
-            ax.grid(True, which="both", alpha=0.3)
-            legend_outside(ax)
-            return fig
+            return finish(ax, "step h [s]", "max error over samples, mixed norm [-]",
+                          "small cloth, default dampers")
 
         s.figure("convergence_cloth", draw, ["convergence_cloth.json"])
     s.takeaway("On a stiff cloth the orders are there, between the step where a method becomes "
@@ -320,16 +308,18 @@ def stability_page(data):
     def srow(integrator, quantity, ref=spring):
         return ref["rows"].find(integrator=integrator, quantity=quantity) if ref else None
 
-    def stretch_plot(ax, name, label, **style):
-        c = data.csv(f"{name}.csv")
-        if c:
-            ax.plot(c.value["t"], spring_stretch(c.value), ms=3, label=label, **style)
-
-    def reference_curve(ax):
-        c = data.csv("stability_spring_reference.csv")
-        if c:
-            ax.plot(c.value["t"], spring_stretch(c.value), "k:", lw=1.2,
-                    label="reference (RK4, h = 0.001 s)")
+    def spring_figure(curves, title, ylim=(-1.0, 1.0)):
+        """The stretch against time of the runs stability_spring_NAME (curves: (NAME, style,
+        what it shows)), labelled with their method and h, over the fine RK4 reference."""
+        fig, ax = plt.subplots(figsize=(7.2, 3.8))
+        for name, style, note in curves + [("reference", {"color": "k", "ls": ":"}, "reference")]:
+            c, j = data.csv(f"stability_spring_{name}.csv"), data.json(f"stability_spring_{name}.json")
+            if c and j:
+                ax.plot(c.value["t"], spring_stretch(c.value), ms=3, **style,
+                        label=f"{j.value['integrator']}, h = {j.value['dt']:g} s: {note}")
+        ax.axhline(0, color="k", lw=0.5)
+        ax.set_ylim(*ylim)
+        return finish(ax, "t [s]", "stretch |x2 - x1| - l0 [m]", title, grid=False)
 
     # 1. The single spring: overshooting and explosion.
     s = page.section(
@@ -365,20 +355,12 @@ def stability_page(data):
             f"{page.num(band['dt'], 'g')} s) Euler overshoots and still settles.")
 
         def draw():
-            fig, ax = plt.subplots(figsize=(7.2, 3.8))
-            for name, label, color in (("0.05", "h = 0.05 s: smooth", "#1f77b4"),
-                                       ("0.22", "h = 0.22 s: overshoots, settles", "#ff7f0e"),
-                                       ("0.25", "h = 0.25 s: explodes", "#d62728")):
-                stretch_plot(ax, f"stability_spring_explicit-euler_{name}", label, color=color,
-                             marker="o")
-            reference_curve(ax)
-            ax.axhline(0, color="k", lw=0.5)
-            ax.set_ylim(-1.0, 1.0)
-            ax.set_xlabel("t [s]")
-            ax.set_ylabel("stretch |x2 - x1| - l0 [m]")
-            ax.set_title("explicit Euler on the anchored over-damped spring")
-            legend_outside(ax)
-            return fig
+            return spring_figure(
+                [("explicit-euler_0.05", {"color": "#1f77b4", "marker": "o"}, "smooth"),
+                 ("explicit-euler_0.22", {"color": "#ff7f0e", "marker": "o"},
+                  "overshoots, settles"),
+                 ("explicit-euler_0.25", {"color": "#d62728", "marker": "o"}, "explodes")],
+                "explicit Euler on the anchored over-damped spring")
 
         s.figure("stability_spring", draw,
                  ["stability_spring_explicit-euler_0.05.csv", "stability_spring_explicit-euler_0.22.csv",
@@ -463,7 +445,8 @@ def stability_page(data):
                      "close to r² (the energy page), so its points stay on a nearby closed curve; "
                      "over the figure's 20 s its largest radius is "
                      f"{page.derived('max(sqrt(a * a + b * b) for a, b in zip(x, y))', '.5g', x=verlet_csv['y0'], y=verlet_csv['y1'])}"
-                     ", and over 100 periods of the energy study the largest relative error of "
+                     f", and over {page.derived('T / (2 * pi)', '.0f', T=ver['t_end'])} periods of "
+                     "the energy study the largest relative error of "
                      f"r² at h = {page.num(ver['dt'], 'g')} s is {page.num(ver['max_relative_error'], '.3g')} "
                      f"(\"{ver.value['behaviour']}\"): the same O(h²) offset, not a growth. "
                      "Implicit Euler spirals inward at the rate Euler spirals outward.")
@@ -484,11 +467,8 @@ def stability_page(data):
             ax.set_aspect("equal")
             ax.set_xlim(-2.8, 2.8)
             ax.set_ylim(-2.8, 2.8)
-            ax.set_xlabel("y1 [-]")
-            ax.set_ylabel("y2 [-]")
-            ax.set_title("y' = (-y2, y1): h = 0.1 s, t from 0 to 20 s")
-            legend_outside(ax)
-            return fig
+            return finish(ax, "y1 [-]", "y2 [-]",
+                          "y' = (-y2, y1): h = 0.1 s, t from 0 to 20 s", grid=False)
 
         s.figure("stability_rotating", draw,
                  [f"stability_rotating_{m}.csv" for m in ("explicit-euler", "midpoint", "rk4",
@@ -507,7 +487,8 @@ def stability_page(data):
         def irow(m, q):
             return lin["rows"].find(integrator=m, quantity=q)
         margin = lin["criteria"]["amplification_margin"]
-        ee_im, mid_im = irow("explicit-euler", "imaginary-axis h*lambda"), irow("midpoint", "imaginary-axis h*lambda")
+        ee_im = irow("explicit-euler", "imaginary-axis h*lambda")
+        mid_im = irow("midpoint", "imaginary-axis h*lambda")
         rk_re, rk_im = irow("rk4", "real-axis h*lambda"), irow("rk4", "imaginary-axis h*lambda")
         s.text(
             "One step of each method on y' = [[a, -b], [b, a]] y returns its amplification "
@@ -595,26 +576,17 @@ def stability_page(data):
             f"measures the same {page.num(srow('velocity-verlet', 'dt (explosion onset)')['measured'], '.4g')} s.")
 
         def draw():
-            fig, ax = plt.subplots(figsize=(7.2, 3.8))
-            for name, label, m in (("symplectic-euler_0.1", "symplectic Euler, h = 0.1 s", "symplectic-euler"),
-                                   ("symplectic-euler_0.19", "symplectic Euler, h = 0.19 s", "symplectic-euler"),
-                                   ("verlet_0.1", "Verlet, h = 0.1 s", "verlet")):
-                st = method_style(m)
-                if name.endswith("0.19"):
-                    st["mfc"] = "none"
-                stretch_plot(ax, f"stability_spring_{name}", label, **st)
-            reference_curve(ax)
-            ax.axhline(0, color="k", lw=0.5)
-            ax.set_ylim(-1.0, 1.0)
-            ax.set_xlabel("t [s]")
-            ax.set_ylabel("stretch |x2 - x1| - l0 [m]")
-            ax.set_title("the anchored over-damped spring")
-            legend_outside(ax)
-            return fig
+            return spring_figure(
+                [("symplectic-euler_0.1", method_style("symplectic-euler"), "below its limit"),
+                 ("symplectic-euler_0.19", method_style("symplectic-euler", mfc="none"),
+                  "above its limit"),
+                 ("verlet_0.1", method_style("verlet"), "above its limit")],
+                "the anchored over-damped spring")
 
         s.figure("stability_spring_verlet", draw,
                  ["stability_spring_symplectic-euler_0.1.csv", "stability_spring_symplectic-euler_0.19.csv",
-                  "stability_spring_verlet_0.1.csv", "stability_spring_reference.csv"])
+                  "stability_spring_verlet_0.1.csv", "stability_spring_reference.csv",
+                  "stability_spring.json"])
     s.takeaway("How a method sees the velocity decides its stability under damping: Verlet's "
                "reconstructed velocity halves the stable step on a stiff damper.")
 
@@ -655,17 +627,11 @@ def stability_page(data):
         s.text(text)
 
         def draw():
-            fig, ax = plt.subplots(figsize=(7.2, 3.8))
-            for m in ("implicit-euler-cg", "baraff-witkin", "implicit-euler"):
-                stretch_plot(ax, f"stability_spring_{m}_0.25", f"{m}, h = 0.25 s", **method_style(m))
-            reference_curve(ax)
-            ax.axhline(0, color="k", lw=0.5)
-            ax.set_ylim(-1.2, 1.0)
-            ax.set_xlabel("t [s]")
-            ax.set_ylabel("stretch |x2 - x1| - l0 [m]")
-            ax.set_title("the anchored over-damped spring at h = 0.25 s")
-            legend_outside(ax)
-            return fig
+            return spring_figure(
+                [("implicit-euler-cg_0.25", method_style("implicit-euler-cg"), "damper explicit"),
+                 ("baraff-witkin_0.25", method_style("baraff-witkin"), "damper implicit"),
+                 ("implicit-euler_0.25", method_style("implicit-euler"), "Newton")],
+                "the anchored over-damped spring past explicit Euler's limit", ylim=(-1.2, 1.0))
 
         s.figure("stability_spring_implicit", draw,
                  [f"stability_spring_{m}_0.25.csv" for m in ("implicit-euler-cg", "baraff-witkin",
@@ -728,7 +694,8 @@ def stability_page(data):
         def draw():
             fig, ax = plt.subplots(figsize=(6.6, 4.2))
             ax.axhspan(1e-4, 1e-3, color="0.9", zorder=0)
-            ax.text(1.05e3, 1.1e-4, "the notes' range 1e-4 .. 1e-3 s", fontsize=7)
+            ax.text(0.02, 0.08, "shaded: the notes' range 1e-4 .. 1e-3 s", fontsize=7,
+                    transform=ax.transAxes)
             for m in ("symplectic-euler", "verlet", "rk4"):
                 rs = [r for r in cl["rows"].value if r["integrator"] == m
                       and r["quantity"].endswith(", n=10, kd=0")]
@@ -745,12 +712,11 @@ def stability_page(data):
                     st = method_style(m)
                     ax.loglog([1e4], [r.value["measured"]], ls="none", ms=8, marker=st["marker"],
                               color=st["color"], label=f"{m}, measured (kd = 1)")
-            ax.set_xlabel("ks_structural [N/m] (shear and bend scaled with it)")
-            ax.set_ylabel("largest stable h [s]")
-            ax.set_title("cloth 10 x 10, undamped unless marked")
-            ax.grid(True, which="both", alpha=0.3)
-            legend_outside(ax)
-            return fig
+            ax.text(0.55, 0.88, "explicit Euler, midpoint, Heun undamped:\nno stable step "
+                    "(predicted 0, none found)", transform=ax.transAxes, fontsize=7)
+            return finish(ax, "ks_structural [N/m] (shear and bend scaled with it)",
+                          "largest stable h [s]",
+                          "cloth 10 x 10, undamped unless marked")
 
         s.figure("stability_cloth", draw, ["stability_cloth.json"])
     s.takeaway("Ten times stiffer springs need a step sqrt(10) times smaller; without dampers, "
@@ -759,7 +725,8 @@ def stability_page(data):
     # Appendix.
     for name, title in (("linear", "Stability intervals and R(z)"),
                         ("decay", "Exponential decay"), ("rotating", "The rotating field"),
-                        ("spring", "The anchored spring"), ("oscillator", "Second-order methods on the oscillator"),
+                        ("spring", "The anchored spring"),
+                        ("oscillator", "Second-order methods on the oscillator"),
                         ("cloth", "The cloth's largest stable step")):
         d = data.json(f"stability_{name}.json")
         if not d:
@@ -810,52 +777,52 @@ def energy_page(data):
         claim="Bei größeren Schrittweiten wird zusätzliche Energie im System erzeugt, und "
               "schließlich explodiert es ... Implizite Integration: unerwünschte Dämpfung durch "
               "das Integrationsverfahren selbst.")
-    if spring:
+    runs = {m: (data.csv(f"energy_spring_{m}.csv"), data.json(f"energy_spring_{m}.json"))
+            for m in LECTURE}
+    if spring and all(c and j for c, j in runs.values()):
         cells = []
         for m in LECTURE + ["symplectic-euler", "velocity-verlet", "implicit-midpoint"]:
             r = long_run(spring, m)
             if r is not None:
-                cells.append([m, r.value["behaviour"], r.value["max_relative_error"], r.value["drift_rate"],
-                              r.value["status"]])
-        ee, ve = long_run(spring, "explicit-euler"), long_run(spring, "verlet")
-        ie = long_run(spring, "implicit-euler")
-        rk = long_run(spring, "rk4")
+                cells.append([m, r.value["behaviour"], r.value["max_relative_error"],
+                              r.value["drift_rate"], r.value["status"]])
+        ee, ie = runs["explicit-euler"][1], runs["implicit-euler"][1]
+        rk, ve = runs["rk4"][1], runs["verlet"][1]
+        long_ee = long_run(spring, "explicit-euler")
         s.text(
-            "The undamped spinning spring of the notes over "
-            f"{page.derived('T * wh / (2 * pi * h)', '.3g', T=ee['t_end'], wh=ee['omega_h'], h=ee['dt'])}"
-            f" periods of its fastest mode (ω h = {page.num(ee['omega_h'], '.2g')}, h = "
-            f"{page.num(ee['dt'], '.4g')} s, T = {page.num(ee['t_end'], '.5g')} s). Explicit "
-            f"Euler's energy error grows until the run blows up (status \"{ee.value['status']}\"); "
-            "implicit Euler's approaches -1, the energy is gone (max |e| = "
-            f"{page.num(ie['max_relative_error'], '.3g')}, \"{ie.value['behaviour']}\"); RK4's "
-            f"drifts slowly (\"{rk.value['behaviour']}\", max |e| "
-            f"{page.num(rk['max_relative_error'], '.3g')}); Verlet's stays at the level it reached "
-            f"in the first periods (\"{ve.value['behaviour']}\", max |e| "
-            f"{page.num(ve['max_relative_error'], '.3g')}). What the labels mean: "
+            f"The undamped spinning spring of the notes at h = {page.num(ee['dt'], 'g')} s "
+            f"(ω h = {page.derived('h * sqrt(ks * (1 / m1 + 1 / m2))', '.2g', h=ee['dt'], ks=ee['parameters']['ks'], m1=ee['parameters']['m1'], m2=ee['parameters']['m2'])}"
+            f", ω = sqrt(ks (1/m1 + 1/m2)) the stretch's frequency) to t = "
+            f"{page.num(ve['t_end'], 'g')} s. Explicit Euler's energy grows by about the factor "
+            "1 + (ω h)² a step until the run blows up at t = "
+            f"{page.num(ee['diverged_at']['t'], '.3g')} s; implicit Euler's decays to nothing "
+            f"(|e| reaches {page.num(ie['energy']['max_relative_error'], '.3g')}); RK4's drifts, "
+            f"slowly, to {page.num(rk['energy']['max_relative_error'], '.3g')}; Verlet's stays at "
+            "the level it reached in the first period, "
+            f"{page.num(ve['energy']['max_relative_error'], '.3g')}. The energy study runs each "
+            f"method for {page.derived('T * wh / (2 * pi * h)', '.0f', T=long_ee['t_end'], wh=long_ee['omega_h'], h=long_ee['dt'])}"
+            f" periods at ω h = {page.num(long_ee['omega_h'], 'g')} and labels the error (table): "
             + page.quote(spring["criteria"]["behaviour"]) + ". A bounded error oscillates about "
             "a level it reaches early and keeps; a secular one moves its mean.")
 
         def draw():
             fig, ax = plt.subplots(figsize=(7.0, 4.0))
-            for m in LECTURE:
-                r = long_run(spring, m)
-                if r is None or not r.value["series"]:
-                    continue
-                ser = r.value["series"]
-                st = method_style(m)
-                ax.semilogy([p[0] for p in ser], [clean(abs(p[1])) for p in ser], lw=1.2,
-                            color=st["color"], label=f"{m} ({r.value['behaviour']})")
-            ax.set_ylim(1e-6, 1e3)
-            ax.set_xlabel("t [s]")
-            ax.set_ylabel("|E - E0| / |E0| [-]")
-            ax.set_title(f"undamped spring, ω h = {ee.value['omega_h']:g}, "
-                         f"h = {ee.value['dt']:.4g} s")
-            ax.grid(True, which="both", alpha=0.3)
-            legend_outside(ax)
-            return fig
+            for m, (c, j) in runs.items():
+                cols = c.value
+                e0, worst, envelope = cols["energy"][0], 0.0, []
+                for e in cols["energy"][1:]:
+                    worst = max(worst, abs(e / e0 - 1))
+                    envelope.append(clean(worst))
+                ax.loglog(cols["t"][1:], envelope, lw=1.4, color=method_style(m)["color"],
+                          label=m + (" (blew up)" if j.value["status"] == "diverged" else ""))
+            ax.set_ylim(1e-4, 1e3)
+            return finish(ax, "t [s]", "largest |E - E0| / |E0| up to t [-]",
+                          f"undamped spring, h = {ee.value['dt']:g} s")
 
-        s.figure("energy_long", draw, ["energy_damped-spring.json"])
-        s.table(["integrator", "behaviour", "max relative error", "drift rate [1/s]", "status"], cells)
+        s.figure("energy_long", draw, [f"energy_spring_{m}.csv" for m in LECTURE]
+                 + ["energy_damped-spring.json"])
+        s.table(["integrator", "behaviour", "max relative error", "drift rate [1/s]", "status"],
+                cells)
     s.takeaway("Over long times only the symplectic methods keep the energy: explicit methods "
                "add it, implicit Euler and RK4 remove it.")
 
@@ -943,7 +910,7 @@ def energy_page(data):
             "ellipse Ẽ = 1 between 1/(1 + h/2) and 1/(1 - h/2): its relative error is at most "
             "h / (2 - h), at every time, and never grows. At h = "
             f"{page.num(h, 'g')} s: measured {page.num(se_r['max_relative_error'], '.4g')} over "
-            f"{page.derived('T / (2 * pi)', '.3g', T=se_r['t_end'])} periods (the energy study's "
+            f"{page.derived('T / (2 * pi)', '.0f', T=se_r['t_end'])} periods (the energy study's "
             f"long run), theory {page.derived('h / (2 - h)', '.4g', h=h)}. Velocity Verlet "
             "conserves Ẽ = v² + (1 - h²/4) x² and its error is at most h²/4: measured "
             f"{page.num(vv_r['max_relative_error'], '.4g')}, theory "
@@ -969,12 +936,7 @@ def energy_page(data):
                 ax.semilogy(c["t"], np.maximum(np.abs(Em / Em[0] - 1), 1e-17), color=st["color"],
                             ls="--", lw=1, label=f"{m}: modified Ẽ")
             ax.set_ylim(1e-17, 1)
-            ax.set_xlabel("t [s]")
-            ax.set_ylabel("relative error [-]")
-            ax.set_title(f"unit oscillator, h = {hv:g} s")
-            ax.grid(True, which="both", alpha=0.3)
-            legend_outside(ax)
-            return fig
+            return finish(ax, "t [s]", "relative error [-]", f"unit oscillator, h = {hv:g} s")
 
         s.figure("energy_modified", draw, ["energy_modified_symplectic-euler.csv",
                                            "energy_modified_velocity-verlet.csv",
@@ -992,7 +954,8 @@ def energy_page(data):
         sweep = [r for r in spring["rows"].where(integrator="verlet") if r.value["omega_h"] < 0.5]
         s.text("Where the error is bounded at every step of the sweep (ω h = "
                + ", ".join(page.num(r["omega_h"], "g") for r in sweep)
-               + ", 100 periods), its size is fitted against h. On the spring: " + ", ".join(parts)
+               + f", {page.derived('T * wh / (2 * pi * h)', '.0f', T=sweep[0]['t_end'], wh=sweep[0]['omega_h'], h=sweep[0]['dt'])}"
+               " periods), its size is fitted against h. On the spring: " + ", ".join(parts)
                + ". Methods whose error is not bounded get no order (the appendix says why for "
                "each); adaptive methods get none either, since their error follows the "
                "tolerance, not the step.")
@@ -1005,12 +968,8 @@ def energy_page(data):
                 rs.sort(key=lambda r: r["dt"])
                 ax.loglog([r["dt"] for r in rs], [r["max_relative_error"] for r in rs], ms=5,
                           label=f"{m} (slope {fmt(o.value['observed'], '.2f')})", **method_style(m))
-            ax.set_xlabel("step h [s]")
-            ax.set_ylabel("max |E - E0| / |E0| [-]")
-            ax.set_title("undamped spring, 100 periods")
-            ax.grid(True, which="both", alpha=0.3)
-            legend_outside(ax)
-            return fig
+            return finish(ax, "step h [s]", "max |E - E0| / |E0| [-]",
+                          "undamped spring, 100 periods")
 
         s.figure("energy_orders", draw, ["energy_damped-spring.json"])
     s.takeaway("First-order symplectic Euler keeps an O(h) energy error, the second-order "
@@ -1051,12 +1010,8 @@ def energy_page(data):
                 st = method_style(m)
                 ax.semilogy([p[0] for p in ser], [clean(abs(p[1])) for p in ser], lw=1,
                             color=st["color"], label=f"{m} ({rs[0]['behaviour']})")
-            ax.set_xlabel("t [s]")
-            ax.set_ylabel("|E - E0| / peak kinetic energy [-]")
-            ax.set_title("undamped cloth, ω_max h = 0.5")
-            ax.grid(True, which="both", alpha=0.3)
-            legend_outside(ax)
-            return fig
+            return finish(ax, "t [s]", "|E - E0| / peak kinetic energy [-]",
+                          "undamped cloth, ω_max h = 0.5")
 
         s.figure("energy_cloth", draw, ["energy_cloth.json"])
     s.takeaway("On a motion that never repeats, \"bounded\" cannot be read off one run; the h² "
@@ -1091,18 +1046,16 @@ def energy_page(data):
         def draw():
             fig, ax = plt.subplots(figsize=(6.4, 3.8))
             w = np.logspace(-2.5, 0.5, 100)
-            zeta = [-math.log(1 / math.sqrt(1 + x * x)) / abs(complex(math.log(1 / math.sqrt(1 + x * x)), math.atan(x))) for x in w]
+            # zeta = -ln|lambda| / |ln lambda| of lambda = 1 / (1 - i w).
+            zeta = [0.5 * math.log(1 + x * x) / abs(complex(-0.5 * math.log(1 + x * x), math.atan(x)))
+                    for x in w]
             ax.loglog(w, zeta, "k-", lw=1, label="theory 1/sqrt(1 + ω²h²) a step")
             for m in ("implicit-euler", "implicit-euler-cg", "baraff-witkin"):
                 rs = [r.value for r in damp if r.value["integrator"] == m]
                 st = method_style(m, mfc="none", ls="none", ms=7)
                 ax.loglog([r["omega_h"] for r in rs], [r["damping_ratio"] for r in rs],
                           label=f"{m}, measured", **st)
-            ax.set_xlabel("ω h [-]")
-            ax.set_ylabel("numerical damping ratio ζ [-]")
-            ax.grid(True, which="both", alpha=0.3)
-            legend_outside(ax)
-            return fig
+            return finish(ax, "ω h [-]", "numerical damping ratio ζ [-]")
 
         s.figure("energy_damping", draw,
                  ["energy_rotating-field.json", "energy_damped-spring.json", "energy_cloth.json"])
@@ -1140,8 +1093,9 @@ def cloth_grid(c, i):
             [c[f"z{p}"][i] for p in range(particles)], math.isqrt(particles))
 
 
-def draw_cloth(ax, c, i, color, sphere=None):
-    """The structural springs of the cloth at row i in a 3D axis (particle (i, j) is i + n j)."""
+def draw_cloth(ax, c, i, color, sphere=None, box=((-0.1, 1.1), (-0.1, 1.1), (-1.2, 0.1))):
+    """The structural springs of the cloth at row i in a 3D axis (particle (i, j) is i + n j),
+    within box = (x, y, z) limits [m]."""
     xs, ys, zs, n = cloth_grid(c, i)
     for a in range(n):
         for line in (range(a * n, (a + 1) * n), range(a, n * n, n)):
@@ -1152,13 +1106,22 @@ def draw_cloth(ax, c, i, color, sphere=None):
         u, w = np.meshgrid(np.linspace(0, 2 * np.pi, 25), np.linspace(0, np.pi, 13))
         ax.plot_wireframe(cx + r * np.cos(u) * np.sin(w), cy + r * np.sin(u) * np.sin(w),
                           cz + r * np.cos(w), lw=0.3, color="0.6")
-    ax.set_xlim(-0.1, 1.1)
-    ax.set_ylim(-0.1, 1.1)
-    ax.set_zlim(-1.2, 0.1)
-    ax.tick_params(labelsize=5)
-    ax.set_xlabel("x [m]", fontsize=6, labelpad=-8)
-    ax.set_ylabel("y [m]", fontsize=6, labelpad=-8)
-    ax.set_zlabel("z [m]", fontsize=6, labelpad=-8)
+    ax.set_xlim(*box[0])
+    ax.set_ylim(*box[1])
+    ax.set_zlim(*box[2])
+    ax.tick_params(labelsize=5, pad=0)
+
+
+def cloth_box(frames):
+    """Axis limits [m] that hold the cloth in every (trajectory, row) of frames, and the
+    default box (the flat cloth and a metre below it) at least."""
+    lo, hi = [-0.1, -0.1, -1.2], [1.1, 1.1, 0.1]
+    for c, i in frames:
+        i = min(i, len(c["t"]) - 1)
+        for axis, coords in enumerate(cloth_grid(c, i)[:3]):
+            lo[axis] = min(lo[axis], min(coords) - 0.05)
+            hi[axis] = max(hi[axis], max(coords) + 0.05)
+    return tuple(zip(lo, hi))
 
 
 def frames_figure(rows, picks, title):
@@ -1167,14 +1130,15 @@ def frames_figure(rows, picks, title):
     from mpl_toolkits.mplot3d import Axes3D  # noqa: F401
 
     fig = plt.figure(figsize=(2.3 * len(picks), 2.4 * len(rows)))
+    box = cloth_box([(c, i) for _, c, _, _ in rows for i in picks])
     for r, (label, c, color, sphere) in enumerate(rows):
         for k, i in enumerate(picks):
             i = min(i, len(c["t"]) - 1)
             ax = fig.add_subplot(len(rows), len(picks), r * len(picks) + k + 1, projection="3d")
-            draw_cloth(ax, c, i, color, sphere)
+            draw_cloth(ax, c, i, color, sphere, box)
             ax.set_title(f"{label}\nt = {c['t'][i]:.3g} s" if k == 0 else f"t = {c['t'][i]:.3g} s",
                          fontsize=7)
-    fig.suptitle(title, fontsize=9)
+    fig.suptitle(f"{title} (x, y, z in m)", fontsize=9)
     return fig
 
 
@@ -1277,12 +1241,8 @@ def cloth_page(data):
                           f"|ΔE| {abs(c.value['energy'][-1] - c.value['energy'][0]):.2g} J at the end")
                 energy_curve(ax, c.value, f"{m} ({status})", color=st["color"], lw=1.2)
             ax.set_ylim(1e-9, 1e4)
-            ax.set_xlabel("t [s]")
-            ax.set_ylabel("|E - E0| [J]")
-            ax.set_title(f"undamped cloth, h = {runs['explicit-euler'].value['dt']:g} s")
-            ax.grid(True, which="both", alpha=0.3)
-            legend_outside(ax)
-            return fig
+            return finish(ax, "t [s]", "|E - E0| [J]",
+                          f"undamped cloth, h = {runs['explicit-euler'].value['dt']:g} s")
 
         s.figure("cloth_undamped", draw, [f"cloth_undamped_{m}.csv" for m in runs]
                  + ["stability_cloth.json"])
@@ -1372,8 +1332,8 @@ def cloth_page(data):
         s.text(
             "verlet-constrained with rigid structural links: after each Verlet step every link "
             "is moved back to its rest length as in the notes, both ends along the link by half "
-            "the error (weighted by inverse mass, so pinned particles stay). With one link that "
-            "is exact. On the cloth a particle has up to four structural links, and restoring "
+            "the error (weighted by inverse mass, so pinned particles stay), which restores a "
+            "single link exactly. On the cloth a particle has up to four structural links, and restoring "
             "one moves the particle off the others: one sweep over all links leaves a "
             f"violation of {page.num(one['max_violation'], '.3g')} (largest over the run, "
             "relative to the rest length), where plain Verlet without projection (0 sweeps, the "
@@ -1396,12 +1356,8 @@ def cloth_page(data):
                       ms=6, mfc="none", label="at the end", **st)
             ax.axhline(zero.value["max_violation"], color="k", ls=":", lw=1,
                        label="0 sweeps: plain Verlet (max)")
-            ax.set_xlabel("projection sweeps per step [-]")
-            ax.set_ylabel("link violation |L - l0| / l0 [-]")
-            ax.set_title("cloth 10 x 10, rigid structural links")
-            ax.grid(True, which="both", alpha=0.3)
-            legend_outside(ax)
-            return fig
+            return finish(ax, "projection sweeps per step [-]", "link violation |L - l0| / l0 [-]",
+                          "cloth 10 x 10, rigid structural links")
 
         s.figure("cloth_constraints", draw, ["cloth_constraints.json"])
     s.takeaway("One projection satisfies one constraint exactly; constraints that share a mass "
@@ -1516,12 +1472,14 @@ def cloth_page(data):
             ax.set_title("undamped cloth (kd = 0)", fontsize=8)
             ax.legend(fontsize=7, loc="lower left")
             ax.grid(True, alpha=0.3)
+            box = cloth_box([(dcsv[k].value, len(dcsv[k].value["t"]) - 1) for k in damping])
             for slot, k in enumerate(damping):
                 c = dcsv[k].value
                 a3 = fig.add_subplot(grid[0, slot + 1], projection="3d")
                 color = shades[k[1]] or method_style(k[0])["color"]
-                draw_cloth(a3, c, len(c["t"]) - 1, color)
-                a3.set_title(f"{k[0]}, h = {k[1]} s\nt = {c['t'][-1]:.3g} s", fontsize=7)
+                draw_cloth(a3, c, len(c["t"]) - 1, color, box=box)
+                a3.set_title(f"{k[0]}, h = {k[1]} s\nt = {c['t'][-1]:.3g} s (x, y, z in m)",
+                             fontsize=7)
             return fig
 
         s.figure("cloth_damping", draw,
@@ -1569,7 +1527,7 @@ def cloth_page(data):
             f"{page.derived('w * h', '.3g', w=om_ref[10000]['parameters']['omega_max'], h=h01['dt'])}"
             f"), at h = {page.num(h05['dt'], 'g')} s "
             f"{page.derived('i / n', '.3g', i=h05['linear_iterations'], n=h05['steps_done'])}. "
-            "Points of different ks at the same h ω_max cost the same, as the bound says; far "
+            "Points of a different ks lie near the same curve of h ω_max, as the bound says; far "
             "above ω_max h of 10 the count grows more slowly than the bound, since CG on this "
             "finite system converges in at most as many iterations as the matrix has distinct "
             "eigenvalue clusters. Still: a step five times longer costs "
@@ -1610,12 +1568,8 @@ def cloth_page(data):
                 ax.loglog([x], [y], "o" if ok else "X", ms=10, mfc="none", color="#d62728",
                           label=f"definite=false, h = {j['dt']:g} s: "
                                 + ("the same" if ok else f"CG fails at step {j['steps_done'] + 1}"))
-            ax.set_xlabel("ω_max h [-]")
-            ax.set_ylabel("CG iterations per step [-]")
-            ax.set_title("implicit-euler-cg on the undamped cloth")
-            ax.grid(True, which="both", alpha=0.3)
-            legend_outside(ax)
-            return fig
+            return finish(ax, "ω_max h [-]", "CG iterations per step [-]",
+                          "implicit-euler-cg on the undamped cloth")
 
         s.figure("cloth_cg", draw, cg_files + ind_files + ["stability_cloth.json"])
     s.takeaway("An implicit step costs a solve whose iterations grow with h ω_max: large steps "
