@@ -25,8 +25,9 @@ if HAVE_MPL:
 LECTURE = ["explicit-euler", "midpoint", "rk4", "verlet", "implicit-euler"]
 
 
-def rows_of(ref, **match):
-    return [r.value for r in ref["rows"].where(**match)] if ref else []
+def quantity_rows(ref):
+    """A lookup (integrator, quantity) -> the row of a stability study's data, or None."""
+    return lambda m, q: ref["rows"].find(integrator=m, quantity=q) if ref else None
 
 
 def clean(v):
@@ -305,8 +306,7 @@ def stability_page(data):
                 "the method's amplification factor R(z).")
     spring = data.json("stability_spring.json")
 
-    def srow(integrator, quantity, ref=spring):
-        return ref["rows"].find(integrator=integrator, quantity=quantity) if ref else None
+    srow = quantity_rows(spring)
 
     def spring_figure(curves, title, ylim=(-1.0, 1.0)):
         """The stretch against time of the runs stability_spring_NAME (curves: (NAME, style,
@@ -375,12 +375,11 @@ def stability_page(data):
         "Exponential decay: oscillation from h = 1/k, divergence from h = 2/k",
         claim="Betrachte die DGL ẋ(t) = -k x(t) ... Falls Δt > 1/k: x oscilliert um 0, geht aber "
               "(hoffentlich) gegen 0. Falls Δt > 2/k: x → ∞.")
-    osc = dec["rows"].find(integrator="explicit-euler", quantity="dt (oscillation onset)") if dec else None
-    div = dec["rows"].find(integrator="explicit-euler", quantity="dt (divergence onset)") if dec else None
+    drow = quantity_rows(dec)
+    osc, div = drow("explicit-euler", "dt (oscillation onset)"), drow("explicit-euler", "dt (divergence onset)")
     if osc is not None and div is not None:
         k = osc["parameters"]["k"]
-        rk4 = dec["rows"].find(integrator="rk4", quantity="dt (divergence onset)")
-        mid = dec["rows"].find(integrator="implicit-midpoint", quantity="dt (oscillation onset)")
+        rk4, mid = drow("rk4", "dt (divergence onset)"), drow("implicit-midpoint", "dt (oscillation onset)")
         s.text(
             f"At k = {page.num(k, 'g')} /s (one k for the bisection and for the figure's runs): "
             f"explicit Euler's x_{{n+1}} = (1 - k h) x_n oscillates from h = "
@@ -388,7 +387,7 @@ def stability_page(data):
             f"{page.derived('1 / k', '.4g', k=k)} s) and diverges from h = "
             f"{page.num(div['measured'], '.4g')} s (theory 2/k = {page.derived('2 / k', '.4g', k=k)}"
             " s). The same bisection finds RK4 diverging from h = "
-            f"{page.num(rk4['measured'], '.4g')} s (its real interval 2.785 / k = "
+            f"{page.num(rk4['measured'], '.4g')} s (its real interval over k: "
             f"{page.num(rk4['theory'], '.4g')} s) and implicit midpoint, stable at every step, "
             f"oscillating from h = {page.num(mid['measured'], '.4g')} s (R(-kh) < 0 from k h = 2). "
             "Implicit Euler, x_{n+1} = x_n / (1 + k h), decays monotonically at every step.")
@@ -484,8 +483,7 @@ def stability_page(data):
         claim="Bisherige Schemata sind nur conditionally stable, d.h. nur stabil für Δt in einem "
               "bestimmten Bereich ... Ziel: unconditionally stable.")
     if lin:
-        def irow(m, q):
-            return lin["rows"].find(integrator=m, quantity=q)
+        irow = quantity_rows(lin)
         margin = lin["criteria"]["amplification_margin"]
         ee_im = irow("explicit-euler", "imaginary-axis h*lambda")
         mid_im = irow("midpoint", "imaginary-axis h*lambda")
@@ -647,8 +645,7 @@ def stability_page(data):
         claim="Dieser Bereich hängt von der Steifigkeit der Federn ab ... Typ.weise Δt = 10⁻⁴ .. "
               "10⁻³ sec!")
     if cl:
-        def crow(m, q):
-            return cl["rows"].find(integrator=m, quantity=q)
+        crow = quantity_rows(cl)
         exp_se = crow("symplectic-euler", "exponent of dt_max in ks")
         exp_rk = crow("rk4", "exponent of dt_max in ks")
         q_damped = "dt_max at ks_structural=10000, n=10, kd=1"
@@ -1171,9 +1168,7 @@ def cloth_page(data):
     stab = data.json("stability_cloth.json")
     hang = data.json("cloth_hang_implicit-euler-cg.json")
 
-    def crow(m, q):
-        return stab["rows"].find(integrator=m, quantity=q) if stab else None
-
+    crow = quantity_rows(stab)
     q_damped, q_undamped = ("dt_max at ks_structural=10000, n=10, kd=1",
                             "dt_max at ks_structural=10000, n=10, kd=0")
 
