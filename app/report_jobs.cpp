@@ -139,11 +139,13 @@ void energy_jobs(JobList& j) {
 // implicit steps and their numerical damping, the falling cloth, constraint projection, and
 // the CG iterations of the implicit step.
 void cloth_jobs(JobList& j) {
+  // Every 50th step (10 ms), explicit Euler, which diverges within 0.1 s, every 5th.
   const std::string undamped_end = j.quick() ? "0.5" : "1.5";
   for (const char* m : {"explicit-euler", "midpoint", "heun", "symplectic-euler"})
-    j.trajectory("cloth", fmt::format("cloth_undamped_{}", m),
-                 {"--problem", "cloth", "--set", "kd=0", "--integrator", m, "--dt", "0.0002",
-                  "--t-end", undamped_end, "--every", "10"});
+    j.trajectory(
+        "cloth", fmt::format("cloth_undamped_{}", m),
+        {"--problem", "cloth", "--set", "kd=0", "--integrator", m, "--dt", "0.0002", "--t-end",
+         undamped_end, "--every", std::string(m) == "explicit-euler" ? "5" : "50"});
   // Symplectic Euler at 2.5 times its limit with the default dampers: every step to the end.
   j.trajectory(
       "cloth", "cloth_blowup",

@@ -156,7 +156,7 @@ def run_command(command, odestudy, sweeps):
     if ">" in args:
         output = args[args.index(">") + 1]
         args = args[:args.index(">")]
-    args[0] = odestudy
+    args[0] = os.path.abspath(odestudy)  # the command runs in its scratch directory
     if sweeps == "quick" and args[1] in SWEEPS and "--quick" not in args:
         args.append("--quick")
     files = [args[i + 1] for i, a in enumerate(args) if a in ("--trajectory", "--csv")]
