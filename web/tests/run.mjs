@@ -167,11 +167,15 @@ const frame = (page) => page.evaluate(() => {
 });
 const scene = (page) => page.evaluate(() => window.__odestudy.scene);
 const statusText = (page) => page.locator('#status').textContent();
-const meanHeight = (page) => page.evaluate(() => {
-  const x = window.__odestudy.positions();
+
+// The mean height of the last received frame's positions, with that frame's time.
+const frameHeight = (page) => page.evaluate(() => {
+  const f = window.__odestudy.frame;
+  const bytes = Uint8Array.from(atob(f.positions), (c) => c.charCodeAt(0));
+  const x = new Float32Array(bytes.buffer);
   let z = 0;
   for (let i = 2; i < x.length; i += 3) z += x[i];
-  return z / (x.length / 3);
+  return { t: f.t, z: z / (x.length / 3) };
 });
 
 async function nextSceneAfter(page, action) {
@@ -237,18 +241,28 @@ const checks = {
   },
 
   async gravity({ page }) {
+    // Paused at rest, then Run. Heights come from the received frames themselves, each with
+    // its own simulated time: the server runs in real time when it keeps up, so a wall-clock
+    // interval may span the first fall and the swing back up; 0.25 s of simulated time from
+    // rest does not.
+    await page.click('#pause');
+    await page.waitForFunction(() => window.__odestudy.frame.paused, null, { timeout: 30000 });
     await pressReset(page);
-    const z0 = await meanHeight(page);
+    const a = await frameHeight(page);
+    expect(a.t === 0, `paused after Reset at t = ${a.t}`);
+    await page.click('#pause');
     const f0 = await frame(page);
+    await page.waitForFunction(() => window.__odestudy.frame.t >= 0.25, null, { timeout: 30000 });
+    const b = await frameHeight(page);
+    // Pinned at two corners, the cloth falls: in 0.25 s a free particle drops
+    // g t^2 / 2 = 0.31 m, and the springs near the pins hold back only part of the cloth.
+    expect(b.z < a.z - 0.05, `mean height from ${a.z} at t = ${a.t} to ${b.z} at t = ${b.t}`);
     await sleep(1500);
-    const z1 = await meanHeight(page);
     const f1 = await frame(page);
     expect(f1.received - f0.received >= 20, `${f1.received - f0.received} frames in 1.5 s`);
     expect(f1.t > f0.t, `t from ${f0.t} to ${f1.t}`);
-    // Pinned at two corners, the cloth falls: its mean height drops by decimetres.
-    expect(z1 < z0 - 0.05, `mean height from ${z0} to ${z1}`);
-    return `mean height ${z0.toFixed(3)} -> ${z1.toFixed(3)} m over t ${f0.t.toFixed(3)} -> ` +
-      `${f1.t.toFixed(3)} s, ${f1.received - f0.received} frames`;
+    return `mean height ${a.z.toFixed(3)} -> ${b.z.toFixed(3)} m over t ${a.t.toFixed(3)} -> ` +
+      `${b.t.toFixed(3)} s, ${f1.received - f0.received} frames in 1.5 s`;
   },
 
   async diverges({ page }) {
