@@ -34,6 +34,7 @@ set(ODESTUDY_WARNINGS -Wall -Wextra -Wpedantic)
 # problem or integrator is one new file (plus its registry line).
 file(GLOB ODESTUDY_CORE_SOURCES CONFIGURE_DEPENDS
   ${PROJECT_SOURCE_DIR}/problems/*.cpp
+  ${PROJECT_SOURCE_DIR}/problems/network/*.cpp
   ${PROJECT_SOURCE_DIR}/problems/cloth/*.cpp
   ${PROJECT_SOURCE_DIR}/integrators/*.cpp
   ${PROJECT_SOURCE_DIR}/integrators/sundials/*.cpp

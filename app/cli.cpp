@@ -5,7 +5,7 @@
 #include <cstdio>
 
 #include "app/common.hpp"
-#include "odestudy/problems/cloth/parallel.hpp"
+#include "odestudy/problems/network/parallel.hpp"
 
 namespace odestudy::app {
 

@@ -5,7 +5,7 @@
 // counted from the code (see the cost functions below), and time / floor, where the floor
 // comes from this binary's own triad and arithmetic measurements (bench_support.hpp).
 #include "bench/bench_support.hpp"
-#include "odestudy/integrators/cloth_linear.hpp"
+#include "odestudy/integrators/linearized_implicit.hpp"
 
 namespace odestudy::bench {
 

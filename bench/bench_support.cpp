@@ -2,7 +2,7 @@
 
 #include "odestudy/integrators/sundials/arkode.hpp"
 #include "odestudy/integrators/sundials/cvode.hpp"
-#include "odestudy/problems/cloth/parallel.hpp"
+#include "odestudy/problems/network/parallel.hpp"
 
 #ifdef _OPENMP
 #include <omp.h>

@@ -5,13 +5,13 @@
 //
 // one Newton step of implicit Euler in both x and v (f(x+, v+) ~ f + K h v+ + D dv), K =
 // df/dx (Stiffness::spring_definite by default), D = df/dv, solved by preconditioned CG
-// (integrators/cloth_linear.hpp, shared with implicit-euler-cg).
+// (integrators/linearized_implicit.hpp, shared with implicit-euler-cg).
 //
 // Order 1. Stability: for a linear system with -K psd and -D psd, A = M - h D - h^2 K is SPD
 // and every mode is damped, |R| <= 1 for all h > 0 (unconditionally stable, like implicit
 // Euler on the test equation), including the stiff dampers that limit implicit-euler-cg. It
 // damps numerically as implicit Euler does. Needs the mechanical view and force Jacobians.
-#include "odestudy/integrators/cloth_linear.hpp"
+#include "odestudy/integrators/linearized_implicit.hpp"
 #include "odestudy/integrators/registry.hpp"
 
 namespace odestudy {

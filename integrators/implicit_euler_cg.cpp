@@ -5,7 +5,8 @@
 //
 // one Newton step of implicit Euler on x (f(x+) ~ f(x) + K h v+), with the dampers taken
 // explicitly at v. Solved as the equivalent (M - h^2 K) dv = h (f + h K v), v+ = v + dv, by
-// preconditioned CG (integrators/cloth_linear.hpp), K = Stiffness::spring_definite by default.
+// preconditioned CG (integrators/linearized_implicit.hpp), K = Stiffness::spring_definite by
+// default.
 //
 // Order 1. Stability: for an undamped linear spring system (K constant, -K psd) the step is
 // v+ = (I - h^2 M^-1 K)^-1 (v + h M^-1 K x): every mode has amplification |R| =
@@ -14,7 +15,7 @@
 // largest damping rate c, the top eigenvalue of -M^-1 D (about 10 kd / m on a grid, 959 /s
 // for the default cloth, so h < ~2e-3 s there); baraff-witkin removes that limit. Needs the
 // mechanical view and force Jacobians.
-#include "odestudy/integrators/cloth_linear.hpp"
+#include "odestudy/integrators/linearized_implicit.hpp"
 #include "odestudy/integrators/registry.hpp"
 
 namespace odestudy {

@@ -371,7 +371,7 @@ TEST(ClothParameters, BadValuesAreRejectedWithTheParameterNamed) {
       make_problem("cloth", {"obstacle=plane", "plane_nx=-1", "plane_nz=0", "plane_offset=-1.5"}));
 }
 
-TEST(ClothConstraints, MaxStretchProjectionLeavesAnUnstretchedClothAlone) {
+TEST(NetworkConstraints, MaxStretchProjectionLeavesAnUnstretchedClothAlone) {
   auto c = make_cloth({"n=5"});
   std::mt19937 rng(41);
   Vec x = deformed(*c, 0.02, rng);  // strains below 10 %
@@ -382,7 +382,7 @@ TEST(ClothConstraints, MaxStretchProjectionLeavesAnUnstretchedClothAlone) {
   EXPECT_EQ(x, before);
 }
 
-TEST(ClothConstraints, RigidLinkViolationShrinksWithSweepsAndPinsHold) {
+TEST(NetworkConstraints, RigidLinkViolationShrinksWithSweepsAndPinsHold) {
   auto c = make_cloth({"n=6", "pinned=edge"});
   std::mt19937 rng(43);
   const Vec start = deformed(*c, 0.2, rng);
@@ -400,9 +400,10 @@ TEST(ClothConstraints, RigidLinkViolationShrinksWithSweepsAndPinsHold) {
   EXPECT_LT(previous, 1e-3);
 }
 
-TEST(ClothConstraints, MaxStretchProjectionShortensOnlyOverstretchedLinks) {
+TEST(NetworkConstraints, MaxStretchProjectionShortensOnlyOverstretchedLinks) {
   auto c = make_cloth({"n=6", "pinned=corners"});
-  const ClothConstraints& constraints = dynamic_cast<const ClothConstraints&>(*c->constraints());
+  const NetworkConstraints& constraints =
+      dynamic_cast<const NetworkConstraints&>(*c->constraints());
   // Stretch the cloth 30 % along x only: the x links need shortening, the y links do not.
   Vec x = c->rest_positions();
   for (Eigen::Index p = 0; p < 36; ++p) x[3 * p] *= 1.3;
@@ -416,7 +417,7 @@ TEST(ClothConstraints, MaxStretchProjectionShortensOnlyOverstretchedLinks) {
   }
 }
 
-TEST(ClothConstraints, ObstacleProjectionPutsParticlesOnTheSurface) {
+TEST(NetworkConstraints, ObstacleProjectionPutsParticlesOnTheSurface) {
   ContactScene scene(47);
   ASSERT_EQ(scene.penetrating(), 4);
   Vec x = scene.x;

@@ -1,5 +1,5 @@
 // The cloth integrators: implicit-euler-cg, baraff-witkin (the shared CG machinery of
-// integrators/cloth_linear.hpp) and verlet-constrained, on the cloth problem.
+// integrators/linearized_implicit.hpp) and verlet-constrained, on the cloth problem.
 #include <gtest/gtest.h>
 
 #include <Eigen/Cholesky>
@@ -12,7 +12,7 @@
 #include <random>
 #include <tuple>
 
-#include "odestudy/integrators/cloth_linear.hpp"
+#include "odestudy/integrators/linearized_implicit.hpp"
 #include "odestudy/integrators/registry.hpp"
 #include "odestudy/problems/cloth/cloth.hpp"
 

@@ -15,7 +15,7 @@
 #include "cli_run.hpp"
 #include "odestudy/analysis/driver.hpp"
 #include "odestudy/integrators/registry.hpp"
-#include "odestudy/problems/cloth/parallel.hpp"
+#include "odestudy/problems/network/parallel.hpp"
 #include "odestudy/problems/registry.hpp"
 
 namespace odestudy {

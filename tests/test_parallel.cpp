@@ -4,9 +4,9 @@
 
 #include <set>
 
-#include "odestudy/integrators/cloth_linear.hpp"
+#include "odestudy/integrators/linearized_implicit.hpp"
 #include "odestudy/problems/cloth/cloth.hpp"
-#include "odestudy/problems/cloth/parallel.hpp"
+#include "odestudy/problems/network/parallel.hpp"
 
 namespace odestudy {
 namespace {

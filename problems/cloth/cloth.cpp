@@ -1,6 +1,6 @@
 #include "odestudy/problems/cloth/cloth.hpp"
 
-#include "odestudy/problems/cloth/parallel.hpp"
+#include "odestudy/problems/network/parallel.hpp"
 
 #include <fmt/format.h>
 
@@ -145,8 +145,8 @@ Cloth::Cloth(const Parameters& p)
   pairs.reserve(packed_.size());
   for (const PackedSpring& s : packed_) pairs.emplace_back(s.i, s.j);
   pattern_ = BlockPattern(particles, pairs);
-  constraints_ = ClothConstraints(std::move(links), std::move(particle_inverse_mass), pinned_,
-                                  rest_, obstacle_, spacing_);
+  constraints_ = NetworkConstraints(std::move(links), std::move(particle_inverse_mass), pinned_,
+                                    rest_, obstacle_, spacing_);
 }
 
 Vec Cloth::initial_state() const {

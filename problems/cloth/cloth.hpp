@@ -51,10 +51,10 @@
 #include <memory>
 #include <vector>
 
-#include "odestudy/problems/cloth/block_pattern.hpp"
-#include "odestudy/problems/cloth/cloth_constraints.hpp"
 #include "odestudy/problems/cloth/grid.hpp"
-#include "odestudy/problems/cloth/obstacle.hpp"
+#include "odestudy/problems/network/block_pattern.hpp"
+#include "odestudy/problems/network/network_constraints.hpp"
+#include "odestudy/problems/network/obstacle.hpp"
 #include "odestudy/problems/problem.hpp"
 #include "odestudy/problems/registry.hpp"
 #include "odestudy/problems/spring.hpp"
@@ -148,7 +148,7 @@ class Cloth final : public MechanicalProblem {
   std::vector<Eigen::Index> pinned_;
   Obstacle obstacle_;
   BlockPattern pattern_;
-  ClothConstraints constraints_;
+  NetworkConstraints constraints_;
 };
 
 // The cloth's parameters, as the registry and the command line see them.

@@ -1,4 +1,4 @@
-#include "odestudy/problems/cloth/parallel.hpp"
+#include "odestudy/problems/network/parallel.hpp"
 
 #include <Eigen/Core>
 

@@ -42,7 +42,7 @@ namespace odestudy {
 
 // out = A q for a symmetric A stored column-major (A, K and D of these methods), computed as
 // A^T q: every entry of out is one column's dot product with q, a gather, so Eigen splits the
-// rows between the kernel_threads() (problems/cloth/parallel.hpp) with no write conflict and a
+// rows between the kernel_threads() (problems/network/parallel.hpp) with no write conflict and a
 // fixed summation order (the same result on any number of threads), where the column-major A q
 // would scatter.
 inline void symmetric_product(const SpMat& A, CRef q, VRef out) {

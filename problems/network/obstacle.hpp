@@ -1,4 +1,4 @@
-// Rigid obstacles for the cloth and their penalty contact force (lecture "Feder-Masse-
+// Rigid obstacles for a spring network and their penalty contact force (lecture "Feder-Masse-
 // Systeme", f_coll "Rückstoßkraft aus Kollision"; "Kollisionsantwort": force from the
 // penetration depth along the surface normal):
 //

@@ -1,4 +1,4 @@
-#include "odestudy/problems/cloth/cloth_constraints.hpp"
+#include "odestudy/problems/network/network_constraints.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -15,9 +15,9 @@ double target_length(const DistanceLink& link, double L, const ProjectionSetting
 
 }  // namespace
 
-ClothConstraints::ClothConstraints(std::vector<DistanceLink> links, Vec particle_inverse_mass,
-                                   std::vector<Eigen::Index> pinned, Vec rest_positions,
-                                   Obstacle obstacle, double length_scale)
+NetworkConstraints::NetworkConstraints(std::vector<DistanceLink> links, Vec particle_inverse_mass,
+                                       std::vector<Eigen::Index> pinned, Vec rest_positions,
+                                       Obstacle obstacle, double length_scale)
     : links_(std::move(links)),
       inverse_mass_(std::move(particle_inverse_mass)),
       pinned_(std::move(pinned)),
@@ -25,7 +25,7 @@ ClothConstraints::ClothConstraints(std::vector<DistanceLink> links, Vec particle
       obstacle_(obstacle),
       length_scale_(length_scale) {}
 
-double ClothConstraints::project(VRef x, const ProjectionSettings& settings) const {
+double NetworkConstraints::project(VRef x, const ProjectionSettings& settings) const {
   for (Eigen::Index p : pinned_) x.segment<3>(3 * p) = rest_.segment<3>(3 * p);
   for (int sweep = 0; sweep < settings.iterations; ++sweep) {
     for (const DistanceLink& link : links_) {
@@ -52,7 +52,7 @@ double ClothConstraints::project(VRef x, const ProjectionSettings& settings) con
   return violation(x, settings);
 }
 
-double ClothConstraints::violation(CRef x, const ProjectionSettings& settings) const {
+double NetworkConstraints::violation(CRef x, const ProjectionSettings& settings) const {
   double worst = 0.0;
   for (const DistanceLink& link : links_) {
     const double L = (x.segment<3>(3 * link.j) - x.segment<3>(3 * link.i)).norm();

@@ -1,5 +1,5 @@
-// The cloth's position constraints (see problems/constraints.hpp): distance links along the
-// structural springs, the pins, and the obstacle.
+// A spring network's position constraints (see problems/constraints.hpp): distance links (the
+// cloth's structural springs, say), the pins, and the obstacle.
 //
 // One sweep, in the order of the notes' "Enforce Constraint" step:
 //   link (i, j), d = x_j - x_i, L = |d|, target length l* (l0, or (1 + sigma) l0 when
@@ -13,8 +13,8 @@
 
 #include <vector>
 
-#include "odestudy/problems/cloth/obstacle.hpp"
 #include "odestudy/problems/constraints.hpp"
+#include "odestudy/problems/network/obstacle.hpp"
 
 namespace odestudy {
 
@@ -24,14 +24,14 @@ struct DistanceLink {
   double rest_length = 1.0;
 };
 
-class ClothConstraints final : public Constraints {
+class NetworkConstraints final : public Constraints {
  public:
-  ClothConstraints() = default;
+  NetworkConstraints() = default;
   // particle_inverse_mass: one entry per particle; rest_positions: 3 per particle (pins return
   // there); length_scale: the length that pin and obstacle violations are measured against.
-  ClothConstraints(std::vector<DistanceLink> links, Vec particle_inverse_mass,
-                   std::vector<Eigen::Index> pinned, Vec rest_positions, Obstacle obstacle,
-                   double length_scale);
+  NetworkConstraints(std::vector<DistanceLink> links, Vec particle_inverse_mass,
+                     std::vector<Eigen::Index> pinned, Vec rest_positions, Obstacle obstacle,
+                     double length_scale);
 
   double project(VRef x, const ProjectionSettings& settings) const override;
   double violation(CRef x, const ProjectionSettings& settings) const override;

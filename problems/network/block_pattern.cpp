@@ -1,4 +1,4 @@
-#include "odestudy/problems/cloth/block_pattern.hpp"
+#include "odestudy/problems/network/block_pattern.hpp"
 
 #include <algorithm>
 

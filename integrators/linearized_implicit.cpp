@@ -1,11 +1,11 @@
-#include "odestudy/integrators/cloth_linear.hpp"
+#include "odestudy/integrators/linearized_implicit.hpp"
 
 #include <fmt/format.h>
 
 #include <algorithm>
 #include <array>
 
-#include "odestudy/problems/cloth/parallel.hpp"
+#include "odestudy/problems/network/parallel.hpp"
 
 namespace odestudy {
 
@@ -263,7 +263,7 @@ StepStatus LinearizedImplicitEuler::step(const Problem& p, double t, double h, V
   if (!options_.matrix_free) {
     m.force_jacobians(t, x_, v_, &K_, damping_ ? &D_ : nullptr, kind_);
     // A problem that rebuilt its matrices with another pattern gets new maps (this allocates;
-    // problems that refill in place, like the cloth, never take this branch).
+    // problems that refill in place, like the spring network, never take this branch).
     if (!jacobian_patterns_unchanged()) build_system_pattern();
     fill_system(h);
     symmetric_product(K_, v_, kv_);
