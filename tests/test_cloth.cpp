@@ -16,11 +16,17 @@
 #include <limits>
 #include <random>
 
+#include "mechanical_checks.hpp"
 #include "odestudy/problems/cloth/cloth.hpp"
 #include "odestudy/problems/registry.hpp"
 
 namespace odestudy {
 namespace {
+
+using testing::finite_difference_jacobian;
+using testing::force;
+using testing::max_abs;
+using testing::uniform;
 
 constexpr double kEps = std::numeric_limits<double>::epsilon();
 
@@ -33,40 +39,9 @@ std::unique_ptr<Cloth> make_cloth(const std::vector<std::string>& assignments) {
   return std::make_unique<Cloth>(p);
 }
 
-Vec uniform(Eigen::Index size, double scale, std::mt19937& rng) {
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
-  Vec r(size);
-  for (Eigen::Index i = 0; i < size; ++i) r[i] = scale * u(rng);
-  return r;
-}
-
 // The rest grid moved by up to `amplitude` spacings in every coordinate.
 Vec deformed(const Cloth& c, double amplitude, std::mt19937& rng) {
   return c.rest_positions() + uniform(c.dofs(), amplitude * c.spacing(), rng);
-}
-
-Vec force(const Cloth& c, const Vec& x, const Vec& v) {
-  Vec f(c.dofs());
-  c.force(0.0, x, v, f);
-  return f;
-}
-
-// Central differences of the force, by columns: d f / d x (wrt_x) or d f / d v.
-Eigen::MatrixXd finite_difference_jacobian(const Cloth& c, const Vec& x, const Vec& v, bool wrt_x,
-                                           double step) {
-  const Eigen::Index n = c.dofs();
-  Eigen::MatrixXd J(n, n);
-  for (Eigen::Index k = 0; k < n; ++k) {
-    Vec xp = x, xm = x, vp = v, vm = v;
-    (wrt_x ? xp : vp)[k] += step;
-    (wrt_x ? xm : vm)[k] -= step;
-    J.col(k) = (force(c, xp, vp) - force(c, xm, vm)) / (2.0 * step);
-  }
-  return J;
-}
-
-double max_abs(const Eigen::MatrixXd& m) {
-  return m.cwiseAbs().maxCoeff();
 }
 
 // A small cloth with dampers, anchors and a sphere below it, deformed so that its four

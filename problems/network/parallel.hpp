@@ -2,7 +2,7 @@
 // of the CG products (integrators/linearized_implicit.hpp). One unless set: the parallel
 // kernels are opt-in, because on an oversubscribed machine (a parallel ctest, a shared build
 // host) every barrier between spring colours can wait a whole scheduler slice for a descheduled
-// thread. Whatever the count, the results are bitwise identical (see problems/cloth/cloth.hpp).
+// thread. Whatever the count, the results are bitwise identical (see spring_network.hpp).
 #pragma once
 
 namespace odestudy {

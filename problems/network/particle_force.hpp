@@ -1,0 +1,89 @@
+// Further forces on single particles of a spring network (problems/network/spring_network.hpp),
+// added to its springs, gravity, anchors and obstacle contact:
+//
+//   f_p += g_p(t, x_p, v_p)   for the particles the force acts on,
+//
+// whose Jacobians are 3x3 blocks on the diagonal, dg_p/dx_p and dg_p/dv_p. Diagonal blocks
+// are part of every network's K and D pattern, so such a force leaves the pattern (and the
+// implicit solvers' maps into it) unchanged. Collision response between bodies is of this kind
+// when each contact's point and normal are fixed for a step (a penalty force k d n on the
+// penetrating particle, found between steps), and so is a particle held at a target.
+//
+// The owner of a force changes its state between steps (new contacts, a moved target); the
+// network only evaluates it. A force's velocity dependence must be known before an
+// integrator's init(), which decides from it whether D enters the implicit solve.
+#pragma once
+
+#include <optional>
+
+#include "odestudy/problems/problem.hpp"
+#include "odestudy/problems/spring.hpp"
+
+namespace odestudy {
+
+// Receives the diagonal Jacobian blocks of a ParticleForce.
+class ParticleBlocks {
+ public:
+  virtual ~ParticleBlocks() = default;
+  // dg_p/dx_p of the requested Stiffness kind and dg_p/dv_p.
+  virtual void add(Eigen::Index p, const Mat3& dx, const Mat3& dv) = 0;
+};
+
+class ParticleForce {
+ public:
+  virtual ~ParticleForce() = default;
+  // f += g(t, x, v) on the particles the force acts on; x, v, f particle-major. Allocates
+  // nothing.
+  virtual void add_force(double t, CRef x, CRef v, VRef f) const = 0;
+  // blocks.add(p, dg_p/dx_p, dg_p/dv_p) for every particle the force acts on.
+  virtual void add_jacobian_blocks(double t, CRef x, CRef v, Stiffness kind,
+                                   ParticleBlocks& blocks) const = 0;
+  // The potential whose negative gradient the force is (0 for a force without one), a term of
+  // the network's energy.
+  virtual double potential(CRef x) const = 0;
+  // Does g depend on v?
+  virtual bool velocity_dependent() const = 0;
+};
+
+// A zero-length spring with damper from one particle to a target point, for holding a
+// particle where a user drags it:
+//
+//   g_p = -ks (x_p - target) - kd v_p,   potential ks |x_p - target|^2 / 2,
+//   dg_p/dx_p = -ks I,   dg_p/dv_p = -kd I.
+//
+// Inactive (no force) until hold() names a particle; hold() again moves the target.
+class TargetSpring final : public ParticleForce {
+ public:
+  TargetSpring(double ks, double kd) : ks_(ks), kd_(kd) {}
+
+  void hold(Eigen::Index particle, const Vec3& target) {
+    particle_ = particle;
+    target_ = target;
+  }
+  void release() { particle_.reset(); }
+  const std::optional<Eigen::Index>& particle() const { return particle_; }
+  const Vec3& target() const { return target_; }
+
+  void add_force(double /*t*/, CRef x, CRef v, VRef f) const override {
+    if (!particle_) return;
+    const Eigen::Index p = *particle_;
+    f.segment<3>(3 * p) -= ks_ * (x.segment<3>(3 * p) - target_) + kd_ * v.segment<3>(3 * p);
+  }
+  void add_jacobian_blocks(double /*t*/, CRef /*x*/, CRef /*v*/, Stiffness /*kind*/,
+                           ParticleBlocks& blocks) const override {
+    if (particle_) blocks.add(*particle_, -ks_ * Mat3::Identity(), -kd_ * Mat3::Identity());
+  }
+  double potential(CRef x) const override {
+    if (!particle_) return 0.0;
+    return 0.5 * ks_ * (x.segment<3>(3 * *particle_) - target_).squaredNorm();
+  }
+  bool velocity_dependent() const override { return kd_ > 0.0; }
+
+ private:
+  double ks_ = 0.0;
+  double kd_ = 0.0;
+  std::optional<Eigen::Index> particle_;
+  Vec3 target_ = Vec3::Zero();
+};
+
+}  // namespace odestudy
