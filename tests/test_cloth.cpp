@@ -77,9 +77,9 @@ TEST(ClothGrid, SpringsPositionsAndMassesFollowTheSpec) {
   EXPECT_DOUBLE_EQ(c->particle_mass(), 0.2);
   int counts[3] = {0, 0, 0};
   const double rest[3] = {s, std::sqrt(2.0) * s, 2.0 * s};
-  for (const ClothSpring& sp : c->springs()) {
-    ++counts[static_cast<int>(sp.type)];
-    EXPECT_NEAR(sp.spring.l0, rest[static_cast<int>(sp.type)], 1e-15);
+  for (const NetworkSpring& sp : c->springs()) {
+    ++counts[sp.group];
+    EXPECT_NEAR(sp.spring.l0, rest[sp.group], 1e-15);
   }
   EXPECT_EQ(counts[0], 2 * 5 * 4);  // structural 2 n (n-1)
   EXPECT_EQ(counts[1], 2 * 4 * 4);  // shear 2 (n-1)^2
@@ -209,7 +209,7 @@ TEST(ClothEnergy, InternalForcesSumToZero) {
   const Vec v = uniform(c->dofs(), 1.0, rng);
   const Vec f = force(*c, x, v);
   double contributions = 0.0;
-  for (const ClothSpring& s : c->springs())
+  for (const NetworkSpring& s : c->springs())
     contributions += spring_force(s.spring, x.segment<3>(3 * s.i), x.segment<3>(3 * s.j),
                                   v.segment<3>(3 * s.i), v.segment<3>(3 * s.j))
                          .cwiseAbs()

@@ -232,7 +232,7 @@ TEST(ClothIntegrators, ConserveMomentumOnAFreeCloth) {
   const double h = 5e-4;
   auto momentum_scale = [&](const Vec& y) {
     double scale = c->particle_mass() * y.tail(n).cwiseAbs().sum();
-    for (const ClothSpring& s : c->springs())
+    for (const NetworkSpring& s : c->springs())
       scale += 2.0 * h *
                spring_force(s.spring, y.segment<3>(3 * s.i), y.segment<3>(3 * s.j),
                             y.segment<3>(n + 3 * s.i), y.segment<3>(n + 3 * s.j))
@@ -480,8 +480,8 @@ TEST(ClothIntegrators, VerletEnergyErrorFallsWithTheSquareOfTheStep) {
     const Trajectory r =
         run(*m, *c, y0, steps[k], std::lround(0.1 / steps[k]), [&](long, const Vec& y) {
           worst = std::max(worst, std::abs(*c->energy(y) - e0));
-          for (const ClothSpring& s : c->springs())
-            if (s.type == SpringType::structural)
+          for (const NetworkSpring& s : c->springs())
+            if (s.group == static_cast<int>(SpringType::structural))
               strain = std::max(
                   strain,
                   (y.segment<3>(3 * s.j) - y.segment<3>(3 * s.i)).norm() / s.spring.l0 - 1.0);
