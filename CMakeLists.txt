@@ -38,7 +38,8 @@ file(GLOB ODESTUDY_CORE_SOURCES CONFIGURE_DEPENDS
   ${PROJECT_SOURCE_DIR}/problems/cloth/*.cpp
   ${PROJECT_SOURCE_DIR}/integrators/*.cpp
   ${PROJECT_SOURCE_DIR}/integrators/sundials/*.cpp
-  ${PROJECT_SOURCE_DIR}/analysis/*.cpp)
+  ${PROJECT_SOURCE_DIR}/analysis/*.cpp
+  ${PROJECT_SOURCE_DIR}/analysis/stability/*.cpp)
 if(Boost_FOUND)
   file(GLOB ODESTUDY_ODEINT_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/integrators/odeint/*.cpp)
   list(APPEND ODESTUDY_CORE_SOURCES ${ODESTUDY_ODEINT_SOURCES})

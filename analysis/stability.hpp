@@ -245,4 +245,41 @@ std::vector<StabilityRow> stability_rows(StabilityTest test, const IntegratorEnt
 std::vector<Complex> stability_region(const IntegratorEntry& method,
                                       const StabilityOptions& options);
 
+// ---------------------------------------------------------------------------------------------
+// A step-limit study: largest_stable_step of an explicit method at several points of one
+// registered problem, each beside its prediction oscillator_limit(zeta_max) / omega_max, and
+// the exponents of dt_max in the quantities the points vary (least-squares slopes of log dt_max
+// against log x, of the measurements and of the predictions). The cloth's sweep over ks and n
+// is one (analysis/stability/cloth.cpp); another network problem brings its own points.
+
+struct StepLimitFit {
+  std::string quantity;  // the row's quantity, e.g. "exponent of dt_max in ks"
+  std::string abscissa;  // the parameter x of the fit, e.g. "ks_structural"
+  std::string note;      // what was fitted, and the theory
+};
+
+struct StepLimitPoint {
+  std::vector<std::string> assignments;  // "name=value" for make_problem
+  // The fits (indices into StepLimitStudy::fits) this point enters, when both its limit and
+  // its prediction exist.
+  std::vector<std::size_t> fits;
+};
+
+struct StepLimitStudy {
+  StabilityTest test;
+  std::string problem;                // a registered mechanical problem with energy
+  std::vector<std::string> reported;  // parameters named in each row's quantity and parameters
+  std::vector<StepLimitPoint> points;
+  std::vector<StepLimitFit> fits;
+  StepLimitOptions options;
+};
+
+// One row per point ("dt_max at name=value, ..." over `reported`) and one per fit; n/a rows for
+// adaptive and implicit methods (the latter are unconditionally stable in theory). A method
+// whose theory is unstable at every step (oscillator_limit(0) = 0) is not bisected on an
+// undamped point: its row shows the prediction 0.
+std::vector<StabilityRow> step_limit_rows(const StepLimitStudy& study,
+                                          const IntegratorEntry& method,
+                                          const StabilityOptions& options);
+
 }  // namespace odestudy

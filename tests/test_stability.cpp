@@ -256,6 +256,44 @@ TEST(StepLimit, ClothRowsBesideThePrediction) {
   }
 }
 
+// The step-limit study is the cloth's only by its points: with points of its own on the
+// undamped spring (ks = 10, 40, 160; the runs of the test above) and one damped point outside
+// the fit, the rows name the reported parameters, sit at the prediction (within 2 %, as
+// above), and the fitted exponent in ks is -1/2; the prediction's exponent is -1/2 to the
+// rounding of omega_max. Implicit and adaptive methods get one n/a row.
+TEST(StepLimit, StudyOfAnotherProblemWithItsOwnPoints) {
+  StepLimitStudy study;
+  study.test = StabilityTest::spring;
+  study.problem = "damped-spring";
+  study.reported = {"ks", "kd"};
+  study.fits = {{"exponent of dt_max in ks", "ks", "slope of log dt_max vs log ks"}};
+  study.options.t_end = 300.0;
+  for (double k : {10.0, 40.0, 160.0})
+    study.points.push_back({{"kd=0", "spin=0", "stretch=0.05", "ks=" + std::to_string(k)}, {0}});
+  study.points.push_back({{"kd=0.5", "spin=0", "stretch=0.05"}, {}});
+  const auto rows = step_limit_rows(study, *find_integrator("symplectic-euler"), {true, {}});
+  ASSERT_EQ(rows.size(), 5u);
+  EXPECT_EQ(rows[0].quantity, "dt_max at ks=10, kd=0");
+  EXPECT_EQ(rows[3].quantity, "dt_max at ks=10, kd=0.5");
+  for (std::size_t i = 0; i < 4; ++i) {
+    ASSERT_TRUE(rows[i].ratio.has_value()) << rows[i].note;
+    EXPECT_NEAR(*rows[i].ratio, 1.0, 0.02) << rows[i].quantity;
+    ASSERT_GE(rows[i].parameters.size(), 2u);
+    EXPECT_EQ(rows[i].parameters[0].first, "ks");
+    EXPECT_EQ(rows[i].parameters[1].first, "kd");
+  }
+  EXPECT_EQ(rows[4].quantity, "exponent of dt_max in ks");
+  EXPECT_EQ(rows[4].parameters.front().second, 3.0) << "the damped point is outside the fit";
+  ASSERT_TRUE(rows[4].measured && rows[4].theory);
+  EXPECT_NEAR(*rows[4].measured, -0.5, 0.03);
+  EXPECT_NEAR(*rows[4].theory, -0.5, 1e-9);
+  for (const char* name : {"implicit-euler", "cvode-bdf"}) {
+    const auto na = step_limit_rows(study, *find_integrator(name), {true, {}});
+    ASSERT_EQ(na.size(), 1u) << name;
+    EXPECT_EQ(na[0].quantity, "n/a") << name;
+  }
+}
+
 // The JSON of every test for a few methods (one of each kind); the Slow variant runs them all.
 void expect_stability_json(const std::string& args, std::size_t methods) {
   const auto o = testing::run_cli("stability --quick --json " + args);
