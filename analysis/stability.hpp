@@ -32,7 +32,9 @@
 // Lecture problems (measured on runs of the driver): the oscillation and divergence onsets on
 // exponential decay, the radius growth on the rotating field, overshooting and explosion of
 // the over-damped anchored spring, and the largest stable step of the explicit methods on the
-// cloth against the prediction from the spectrum of M^-1 K (analysis/spectrum.hpp).
+// cloth against the prediction from the spectrum of M^-1 K (analysis/spectrum.hpp), by a
+// step-limit study that another problem can run with points of its own (step_limit_rows).
+// One file per study in analysis/stability/.
 #pragma once
 
 #include <complex>
@@ -225,7 +227,7 @@ struct StabilityRow {
   std::optional<double> theory;    // nullopt where theory gives none
   bool unconditional = false;      // measured: no onset up to the probe bound
   bool theory_unconditional = false;
-  std::optional<double> ratio;  // measured / theory (cloth)
+  std::optional<double> ratio;  // measured / theory (step-limit studies)
   std::vector<std::pair<std::string, double>> parameters;
   std::string note;  // n/a reason, verdict, or how a number was obtained
 };

@@ -20,8 +20,8 @@ int run_cli(int argc, char** argv) {
   app.require_subcommand(1);
   std::string threads;
   app.add_option("--threads", threads,
-                 "Threads of the cloth kernels and CG products (1..64, default 1; at most the "
-                 "number of processors is used)");
+                 "Threads of the spring-network kernels and CG products (1..64, default 1; at "
+                 "most the number of processors is used)");
   std::vector<std::pair<CLI::App*, Action>> commands;
   auto add = [&](auto adder) {
     const std::size_t before = app.get_subcommands({}).size();

@@ -1,7 +1,7 @@
-// The cloth's inner kernels at n = 16 .. 256 on 1 and 2 threads: the force (springs and
-// dampers), the stiffness assembly (values refilled in the fixed pattern), the products with
-// A = M - h^2 K assembled and matrix-free, and CG iterations with the assembled A. Each
-// reports springs/s, ns per spring, the bytes, flops, square roots and divisions per spring
+// The spring network's inner kernels on the cloth at n = 16 .. 256 on 1 and 2 threads: the force
+// (springs and dampers), the stiffness assembly (values refilled in the fixed pattern), the
+// products with A = M - h^2 K assembled and matrix-free, and CG iterations with the assembled A.
+// Each reports springs/s, ns per spring, the bytes, flops, square roots and divisions per spring
 // counted from the code (see the cost functions below), and time / floor, where the floor
 // comes from this binary's own triad and arithmetic measurements (bench_support.hpp).
 #include "bench/bench_support.hpp"
@@ -29,7 +29,7 @@ struct Scene {
   auto v() const { return y.tail(cloth->dofs()); }
 };
 
-// Cloth::eval_force: per spring its 32-byte record; per particle x and v read once, f
+// SpringNetwork::eval_force: per spring its 32-byte record; per particle x and v read once, f
 // written once (24 B each). Per spring d = xj - xi (3), L = |d| (5, 1 sqrt), r = d / L (3
 // divisions), u = vj - vi (3), u.r (5), k (L - l0) + kd u.r (4), (...) r (3), f_i += and
 // f_j -= (6): 29 flops.
@@ -43,7 +43,7 @@ KernelCost force_cost(const Scene& s) {
 constexpr double kBlockFlops = 48.0;
 constexpr double kBlockDivides = 4.0;
 
-// Cloth::eval_force_jacobians into a K that holds the pattern: the pattern check reads both
+// SpringNetwork::eval_force_jacobians into a K that holds the pattern: the pattern check reads both
 // index arrays (2 x (4 nnz + 4 (N+1))), the reset zeroes the values (8 nnz); per spring its
 // record (32 B), its block offsets (48 B) and its two off-diagonal blocks read and written
 // (4 x 72 B); per particle x (24 B) and its diagonal block read and written (144 B). Per
@@ -60,7 +60,7 @@ KernelCost assembled_product_cost(const Scene& s, double nnz) {
   return {12.0 * nnz + 4.0 * (s.dofs + 1.0) + 16.0 * s.dofs, 2.0 * nnz, 0.0, 0.0};
 }
 
-// Cloth::apply_stiffness then out = m q - h^2 K q: per spring its record and the block, B
+// SpringNetwork::apply_stiffness then out = m q - h^2 K q: per spring its record and the block, B
 // (p_j - p_i) (18) and the two updates (6); per particle x, p read and K p written (72 B),
 // then m, q, K p read and out written (96 B), 3 flops per DOF.
 KernelCost matrix_free_product_cost(const Scene& s) {

@@ -23,10 +23,7 @@
 namespace odestudy {
 namespace {
 
-using testing::finite_difference_jacobian;
-using testing::force;
-using testing::max_abs;
-using testing::uniform;
+using namespace odestudy::testing;  // uniform, force, finite_difference_jacobian, max_abs
 
 constexpr double kEps = std::numeric_limits<double>::epsilon();
 

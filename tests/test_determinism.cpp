@@ -1,8 +1,9 @@
 // The same command gives the same bytes, timings aside: run twice with one kernel thread,
 // twice with two, and all four outputs (stdout and the trajectory files) agree byte for byte
 // once the wall-clock fields are blanked. The cloth has 60 x 60 particles, 21002 springs, so
-// that its kernels really split the springs between the threads (problems/cloth/cloth.cpp
-// runs them in parallel from 16384 springs) and the CG products are Eigen's parallel ones.
+// that its kernels really split the springs between the threads
+// (problems/network/spring_network.cpp runs them in parallel from 16384 springs) and the CG
+// products are Eigen's parallel ones.
 #include <gtest/gtest.h>
 #include <unistd.h>
 

@@ -1,5 +1,6 @@
-// The cloth kernels on two threads give bitwise the results of one thread (the spring colouring
-// fixes every particle's summation order), with anchors and contact too.
+// The spring-network kernels, on the cloth, on two threads give bitwise the results of one
+// thread (the spring colouring fixes every particle's summation order), with anchors and
+// contact too.
 #include <gtest/gtest.h>
 
 #include <set>
