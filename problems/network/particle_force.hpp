@@ -51,7 +51,8 @@ class ParticleForce {
 //   g_p = -ks (x_p - target) - kd v_p,   potential ks |x_p - target|^2 / 2,
 //   dg_p/dx_p = -ks I,   dg_p/dv_p = -kd I.
 //
-// Inactive (no force) until hold() names a particle; hold() again moves the target.
+// Inactive (no force) until hold() names a particle (an index of the network it is added to);
+// hold() again moves the target or takes another particle.
 class TargetSpring final : public ParticleForce {
  public:
   TargetSpring(double ks, double kd) : ks_(ks), kd_(kd) {}
