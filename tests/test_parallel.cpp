@@ -1,12 +1,13 @@
-// The cloth kernels on two threads give bitwise the results of one thread (the spring colouring
-// fixes every particle's summation order), with anchors and contact too.
+// The spring-network kernels, on the cloth, on two threads give bitwise the results of one
+// thread (the spring colouring fixes every particle's summation order), with anchors and
+// contact too.
 #include <gtest/gtest.h>
 
 #include <set>
 
-#include "odestudy/integrators/cloth_linear.hpp"
+#include "odestudy/integrators/linearized_implicit.hpp"
 #include "odestudy/problems/cloth/cloth.hpp"
-#include "odestudy/problems/cloth/parallel.hpp"
+#include "odestudy/problems/network/parallel.hpp"
 
 namespace odestudy {
 namespace {
