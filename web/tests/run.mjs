@@ -318,8 +318,15 @@ const checks = {
       await page.mouse.move(at.x + 4 * k, at.y - 15 * k);
       await sleep(30);
     }
-    // One simulated second after the last move (in real time mode that is a second on a quiet
-    // machine and longer on a loaded one).
+    // One simulated second after the server has taken the last move (on a loaded machine the
+    // moves reach it late: wait until the target has stayed put for 0.5 s of wall time).
+    let target = JSON.stringify((await frame(page)).drag?.target);
+    for (let k = 0; k < 60; ++k) {
+      await sleep(500);
+      const now = JSON.stringify((await frame(page)).drag?.target);
+      if (now === target) break;
+      target = now;
+    }
     const moved = (await frame(page)).t;
     await page.waitForFunction((t) => window.__odestudy.frame.t >= t + 1.0, moved,
       { timeout: 60000 });
