@@ -37,7 +37,8 @@ file(GLOB ODESTUDY_CORE_SOURCES CONFIGURE_DEPENDS
   ${PROJECT_SOURCE_DIR}/problems/cloth/*.cpp
   ${PROJECT_SOURCE_DIR}/integrators/*.cpp
   ${PROJECT_SOURCE_DIR}/integrators/sundials/*.cpp
-  ${PROJECT_SOURCE_DIR}/analysis/*.cpp)
+  ${PROJECT_SOURCE_DIR}/analysis/*.cpp
+  ${PROJECT_SOURCE_DIR}/collision/*.cpp)
 if(Boost_FOUND)
   file(GLOB ODESTUDY_ODEINT_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/integrators/odeint/*.cpp)
   list(APPEND ODESTUDY_CORE_SOURCES ${ODESTUDY_ODEINT_SOURCES})
@@ -47,10 +48,13 @@ add_library(odestudy_core ${ODESTUDY_CORE_SOURCES})
 add_library(odestudy::core ALIAS odestudy_core)
 set_target_properties(odestudy_core PROPERTIES EXPORT_NAME core OUTPUT_NAME odestudy)
 target_compile_options(odestudy_core PRIVATE ${ODESTUDY_WARNINGS})
+# The exact predicates' expansion arithmetic needs every product rounded on its own.
+set_source_files_properties(${PROJECT_SOURCE_DIR}/collision/predicates.cpp
+  PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 # The library's headers are included as "odestudy/<folder>/<file>.hpp", in the tree as when
 # installed, so that a user's own problems/ or analysis/ folder cannot shadow them. In the tree
 # that prefix is a folder of the build whose entries link to the source folders.
-set(ODESTUDY_LIBRARY_FOLDERS problems integrators analysis)
+set(ODESTUDY_LIBRARY_FOLDERS problems integrators analysis collision)
 set(ODESTUDY_INCLUDE_ROOT ${PROJECT_BINARY_DIR}/include)
 file(MAKE_DIRECTORY ${ODESTUDY_INCLUDE_ROOT}/odestudy)
 foreach(folder ${ODESTUDY_LIBRARY_FOLDERS})

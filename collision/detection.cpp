@@ -1,0 +1,130 @@
+#include "odestudy/collision/detection.hpp"
+
+#include <algorithm>
+#include <stdexcept>
+#include <string>
+#include <tuple>
+
+namespace odestudy {
+
+bool excluded_vertex_tet(const TetBody& body, SelfSkip skip, std::uint32_t v, std::uint32_t t) {
+  const auto& tet = body.tets()[t];
+  for (std::uint32_t w : tet) {
+    if (skip == SelfSkip::own_vertices ? v == w : body.adjacent_or_equal(v, w)) return true;
+  }
+  return false;
+}
+
+bool excluded_tet_pair(const TetBody& body, SelfSkip skip, std::uint32_t ta, std::uint32_t tb) {
+  for (std::uint32_t v : body.tets()[ta]) {
+    if (excluded_vertex_tet(body, skip, v, tb)) return true;
+  }
+  return false;
+}
+
+void CollisionDetector::prepare(std::span<const BodyState> bodies) {
+  const std::size_t count = bodies.size();
+  if (count >= std::size_t{1} << 16)
+    throw std::invalid_argument("CollisionDetector: too many bodies");
+  body_boxes_.resize(count);
+  vertex_offset_.resize(count + 1);
+  tet_offset_.resize(count + 1);
+  std::size_t vertices = 0, tets = 0;
+  double length_sum = 0.0, edges = 0.0;
+  for (std::size_t b = 0; b < count; ++b) {
+    const BodyState& body = bodies[b];
+    if (body.body == nullptr || body.x.size() != 3 * body.body->vertex_count()) {
+      throw std::invalid_argument("CollisionDetector: body " + std::to_string(b) +
+                                  " has no mesh or not 3 positions per vertex");
+    }
+    vertex_offset_[b] = static_cast<std::uint32_t>(vertices);
+    tet_offset_[b] = static_cast<std::uint32_t>(tets);
+    vertices += body.body->vertex_count();
+    tets += body.body->tets().size();
+    if (vertices >= std::size_t{1} << 31 || tets >= std::size_t{1} << 31) {
+      throw std::invalid_argument("CollisionDetector: more than 2^31 vertices or tets");
+    }
+    const auto n = static_cast<double>(body.body->edges().size());
+    length_sum += n * body.body->mean_rest_edge_length();
+    edges += n;
+    Aabb box;
+    for (std::uint32_t v = 0; v < body.body->vertex_count(); ++v) {
+      box.extend(vertex_position(body.x, v));
+    }
+    body_boxes_[b] = box;
+  }
+  vertex_offset_[count] = static_cast<std::uint32_t>(vertices);
+  tet_offset_[count] = static_cast<std::uint32_t>(tets);
+
+  // The owner of every global index, when the bodies changed.
+  if (vertex_offset_ != owner_vertex_offset_ || tet_offset_ != owner_tet_offset_) {
+    vertex_body_.resize(vertices);
+    tet_body_.resize(tets);
+    for (std::size_t b = 0; b < count; ++b) {
+      std::fill(vertex_body_.begin() + vertex_offset_[b],
+                vertex_body_.begin() + vertex_offset_[b + 1], static_cast<std::uint32_t>(b));
+      std::fill(tet_body_.begin() + tet_offset_[b], tet_body_.begin() + tet_offset_[b + 1],
+                static_cast<std::uint32_t>(b));
+    }
+    owner_vertex_offset_ = vertex_offset_;
+    owner_tet_offset_ = tet_offset_;
+  }
+  // The table: on the first call, and when the vertex count changes (its default size).
+  if (points_.table_size() == 0 || vertices != configured_vertices_) {
+    configured_vertices_ = vertices;
+    const double l = settings_.cell_size > 0.0 ? settings_.cell_size
+                     : edges > 0.0             ? length_sum / edges
+                                               : 1.0;
+    const std::size_t table = settings_.table_size > 0
+                                  ? settings_.table_size
+                                  : next_prime(2 * std::max<std::size_t>(vertices, 1));
+    points_.configure(l, table);
+    tet_boxes_.configure(l, table);
+  }
+}
+
+void CollisionDetector::detect(std::span<const BodyState> bodies) {
+  const auto start = std::chrono::steady_clock::now();
+  counters_ = {};
+  contacts_.clear();
+  tet_pairs_.clear();
+  for_each_vertex_tet_candidate(bodies, [&](std::uint32_t bt, std::uint32_t t, const Tet& tet,
+                                            const Aabb& box, std::uint32_t bv, std::uint32_t v) {
+    ++counters_.vertex_candidates;
+    const Vec3 p = vertex_position(bodies[bv].x, v);
+    if (!box.contains(p)) return;
+    ++counters_.vertex_tests;
+    PointContact c{bv, v, bt, t, {}};
+    if (!point_in_tet(p, tet, &c.weights)) return;
+    ++counters_.vertex_hits;
+    contacts_.push_back(c);
+  });
+  // One contact per (P, Q, vertex): the tet of smallest index.
+  std::sort(contacts_.begin(), contacts_.end(), [](const PointContact& a, const PointContact& b) {
+    return std::tie(a.body_p, a.body_q, a.vertex, a.tet) <
+           std::tie(b.body_p, b.body_q, b.vertex, b.tet);
+  });
+  contacts_.erase(std::unique(contacts_.begin(), contacts_.end(),
+                              [](const PointContact& a, const PointContact& b) {
+                                return a.body_p == b.body_p && a.body_q == b.body_q &&
+                                       a.vertex == b.vertex;
+                              }),
+                  contacts_.end());
+  counters_.penetrating_points = contacts_.size();
+
+  if (settings_.tet_pairs) {
+    for_each_tet_pair_candidate(
+        bodies, [&](std::uint32_t ba, std::uint32_t ta, std::uint32_t bb, std::uint32_t tb) {
+          ++counters_.tet_candidates;
+          if (tets_intersect(tet_positions(bodies[ba], ta), tet_positions(bodies[bb], tb))) {
+            tet_pairs_.push_back({ba, ta, bb, tb});
+          }
+        });
+    std::sort(tet_pairs_.begin(), tet_pairs_.end());
+    counters_.intersecting_tet_pairs = tet_pairs_.size();
+  }
+  counters_.seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+}  // namespace odestudy

@@ -1,0 +1,231 @@
+// Collision detection between any number of tet-mesh bodies, and of a body with itself
+// (Teschner et al. 2003, "Optimized Spatial Hashing for Collision Detection of Deformable
+// Objects"; the notes' "Kollisionserkennung": sort the tets into a hashed 3D grid, and on a
+// collision in the table run the exact test between the two tets).
+//
+// Point contacts (the paper's pipeline, what the penalty response needs):
+//   1. every vertex is hashed into its cell (spatial_hash.hpp);
+//   2. every tet visits the cells of its bounding box; each vertex found there (of the true
+//      cell) is a candidate pair (vertex, tet), unless it is excluded (below);
+//   3. a candidate whose vertex lies in the tet's bounding box gets the barycentric test
+//      (narrow_phase.hpp); a vertex inside a tet of another body Q, or of its own body away
+//      from its neighbourhood, is a penetrating point of its body in Q.
+// A vertex is found in its one cell only, and a tet visits each cell once, so no candidate
+// pair is produced twice, whatever the table size or hash collisions. A vertex inside
+// several tets of Q (on a shared face) keeps the tet of smallest index, so the result does not
+// depend on the table size, the cell size or the visiting order.
+//
+// Tet pairs (the notes' exact tet-tet test, optional): every tet's box is stored in the cells
+// it covers (BoxHash), every tet queries its box, and each pair of tets whose boxes overlap
+// is a candidate once; candidates get the exact test.
+//
+// Exclusions: vertices and tets of two different bodies are always tested. Within one body
+// (only when its self_collision is set) a tet is not tested against its own vertices, which
+// always touch it, nor, with SelfSkip::one_ring (the default), against the vertices sharing an
+// edge with one of its vertices: in a valid mesh a vertex is never inside a tet of its
+// one-ring unless that tet inverts, which is the elastic forces' business, not a contact. Tet
+// pairs of one body are skipped when they share a vertex (they always touch) or, with
+// one_ring, when a vertex of one shares an edge with a vertex of the other.
+//
+// Culling: a vertex is hashed only when its body tests itself or it lies in another body's
+// bounding box, and a tet queries only when its body tests itself or its box overlaps another
+// body's box. Both only drop pairs that cannot pass the narrow phase.
+//
+// Defaults: cell size l = the mean rest edge length of the bodies (the paper's optimum is
+// about the mean edge length); table size T = the smallest prime >= 2 x the number of
+// vertices. Memory is sized on the first call and when the bodies grow; later calls do not
+// allocate.
+#pragma once
+
+#include <array>
+#include <chrono>
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "odestudy/collision/narrow_phase.hpp"
+#include "odestudy/collision/spatial_hash.hpp"
+#include "odestudy/collision/tet_body.hpp"
+
+namespace odestudy {
+
+enum class SelfSkip { own_vertices, one_ring };
+
+struct DetectionSettings {
+  double cell_size = 0.0;      // l [m]; 0: the bodies' mean rest edge length
+  std::size_t table_size = 0;  // T; 0: the smallest prime >= 2 x the vertex count
+  SelfSkip self_skip = SelfSkip::one_ring;
+  bool tet_pairs = false;  // also find the intersecting tet pairs (exact tet-tet test)
+};
+
+// Vertex `vertex` of body P inside tet `tet` of body Q, with its barycentric coordinates.
+struct PointContact {
+  std::uint32_t body_p = 0, vertex = 0;
+  std::uint32_t body_q = 0, tet = 0;
+  std::array<double, 4> weights{};
+};
+
+// Two intersecting tets, (body_a, tet_a) < (body_b, tet_b).
+struct TetPair {
+  std::uint32_t body_a = 0, tet_a = 0, body_b = 0, tet_b = 0;
+  auto operator<=>(const TetPair&) const = default;
+};
+
+struct DetectionCounters {
+  std::size_t vertex_candidates = 0;   // (vertex, tet) pairs from the hash, exclusions applied
+  std::size_t vertex_tests = 0;        // barycentric tests (vertex inside the tet's box)
+  std::size_t vertex_hits = 0;         // tests that found the vertex inside
+  std::size_t penetrating_points = 0;  // distinct (vertex, other body) contacts
+  std::size_t tet_candidates = 0;      // tet pairs with overlapping boxes, exclusions applied
+  std::size_t intersecting_tet_pairs = 0;
+  double seconds = 0.0;  // wall time of detect()
+};
+
+// Whether vertex v and tet t of one body are excluded from its self-collision tests.
+bool excluded_vertex_tet(const TetBody& body, SelfSkip skip, std::uint32_t v, std::uint32_t t);
+// Whether tets ta and tb of one body are excluded from its self-collision tests.
+bool excluded_tet_pair(const TetBody& body, SelfSkip skip, std::uint32_t ta, std::uint32_t tb);
+
+inline Tet tet_positions(const BodyState& b, std::uint32_t t) {
+  const auto& tet = b.body->tets()[t];
+  return {vertex_position(b.x, tet[0]), vertex_position(b.x, tet[1]), vertex_position(b.x, tet[2]),
+          vertex_position(b.x, tet[3])};
+}
+
+inline Aabb box_of(const Tet& t) {
+  Aabb box;
+  for (const Vec3& v : t) box.extend(v);
+  return box;
+}
+
+class CollisionDetector {
+ public:
+  explicit CollisionDetector(DetectionSettings settings = {}) : settings_(settings) {}
+
+  const DetectionSettings& settings() const { return settings_; }
+  // The cell size and table size in use (after the first call).
+  double cell_size() const { return points_.cell_size(); }
+  std::size_t table_size() const { return points_.table_size(); }
+
+  // Finds the contacts at the bodies' current positions.
+  void detect(std::span<const BodyState> bodies);
+
+  // Sorted by (body_p, body_q, vertex).
+  const std::vector<PointContact>& point_contacts() const { return contacts_; }
+  // Sorted; empty unless settings().tet_pairs.
+  const std::vector<TetPair>& tet_pairs() const { return tet_pairs_; }
+  const DetectionCounters& counters() const { return counters_; }
+
+  // The broad phases alone (detect() runs them with the narrow phase as visitor):
+  // visit(body_t, t, tet, box, body_v, v) once for every candidate (vertex v, tet t), with
+  // the tet's positions and box.
+  template <class Visit>
+  void for_each_vertex_tet_candidate(std::span<const BodyState> bodies, Visit&& visit);
+  // visit(body_a, ta, body_b, tb) once for every candidate tet pair, (body_a, ta) < (body_b, tb).
+  template <class Visit>
+  void for_each_tet_pair_candidate(std::span<const BodyState> bodies, Visit&& visit);
+
+ private:
+  void prepare(std::span<const BodyState> bodies);
+  bool inside_other_body_box(std::size_t b, const Vec3& p) const {
+    for (std::size_t c = 0; c < body_boxes_.size(); ++c) {
+      if (c != b && body_boxes_[c].contains(p)) return true;
+    }
+    return false;
+  }
+  bool overlaps_other_body_box(std::size_t b, const Aabb& box) const {
+    for (std::size_t c = 0; c < body_boxes_.size(); ++c) {
+      if (c != b && body_boxes_[c].overlaps(box)) return true;
+    }
+    return false;
+  }
+
+  DetectionSettings settings_;
+  SpatialHash points_;
+  BoxHash tet_boxes_;
+  std::vector<Aabb> body_boxes_;
+  std::vector<std::uint32_t> vertex_offset_, tet_offset_;  // per body, and the totals last
+  std::vector<std::uint32_t> vertex_body_, tet_body_;      // the body of each global index
+  std::vector<std::uint32_t> owner_vertex_offset_, owner_tet_offset_;  // what they were made for
+  std::size_t configured_vertices_ = 0;
+  std::vector<PointContact> contacts_;
+  std::vector<TetPair> tet_pairs_;
+  DetectionCounters counters_;
+};
+
+template <class Visit>
+void CollisionDetector::for_each_vertex_tet_candidate(std::span<const BodyState> bodies,
+                                                      Visit&& visit) {
+  prepare(bodies);
+  points_.clear();
+  for (std::size_t b = 0; b < bodies.size(); ++b) {
+    const BodyState& body = bodies[b];
+    const auto n = static_cast<std::uint32_t>(body.body->vertex_count());
+    for (std::uint32_t v = 0; v < n; ++v) {
+      const Vec3 p = vertex_position(body.x, v);
+      if (body.self_collision || inside_other_body_box(b, p)) {
+        points_.insert(points_.cell_of(p), vertex_offset_[b] + v);
+      }
+    }
+  }
+  for (std::size_t b = 0; b < bodies.size(); ++b) {
+    const BodyState& body = bodies[b];
+    const auto tets = static_cast<std::uint32_t>(body.body->tets().size());
+    for (std::uint32_t t = 0; t < tets; ++t) {
+      const Tet tet = tet_positions(body, t);
+      const Aabb box = box_of(tet);
+      if (!body.self_collision && !overlaps_other_body_box(b, box)) continue;
+      const auto consider = [&](std::uint32_t id) {
+        const std::uint32_t bv = vertex_body_[id];
+        const std::uint32_t v = id - vertex_offset_[bv];
+        if (bv == b &&
+            (!body.self_collision || excluded_vertex_tet(*body.body, settings_.self_skip, v, t))) {
+          return;
+        }
+        visit(static_cast<std::uint32_t>(b), t, tet, box, bv, v);
+      };
+      const CellRange range = points_.cells_of(box);
+      if (range.count() > static_cast<double>(points_.size())) {
+        // More cells than hashed points (a huge or stretched tet): check the points directly.
+        points_.for_each_entry([&](const Cell& c, std::uint32_t id) {
+          if (range.contains(c)) consider(id);
+        });
+      } else {
+        range.for_each([&](const Cell& c) { points_.for_each_in_cell(c, consider); });
+      }
+    }
+  }
+}
+
+template <class Visit>
+void CollisionDetector::for_each_tet_pair_candidate(std::span<const BodyState> bodies,
+                                                    Visit&& visit) {
+  prepare(bodies);
+  tet_boxes_.clear();
+  for (std::size_t b = 0; b < bodies.size(); ++b) {
+    const BodyState& body = bodies[b];
+    const auto tets = static_cast<std::uint32_t>(body.body->tets().size());
+    for (std::uint32_t t = 0; t < tets; ++t) {
+      const Aabb box = box_of(tet_positions(body, t));
+      if (body.self_collision || overlaps_other_body_box(b, box)) {
+        tet_boxes_.insert(tet_offset_[b] + t, box);
+      }
+    }
+  }
+  for (const BoxHash::Item& item : tet_boxes_.items()) {
+    const std::uint32_t a = item.id;
+    const std::uint32_t ba = tet_body_[a];
+    tet_boxes_.query(item.box, [&](std::uint32_t c) {
+      if (c <= a) return;  // each unordered pair once, from its smaller index
+      const std::uint32_t bc = tet_body_[c];
+      const std::uint32_t ta = a - tet_offset_[ba], tc = c - tet_offset_[bc];
+      if (ba == bc && (!bodies[ba].self_collision ||
+                       excluded_tet_pair(*bodies[ba].body, settings_.self_skip, ta, tc))) {
+        return;
+      }
+      visit(ba, ta, bc, tc);
+    });
+  }
+}
+
+}  // namespace odestudy

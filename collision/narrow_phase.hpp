@@ -1,0 +1,70 @@
+// The narrow phase: exact tests on closed tets, triangles and segments, decided by the exact
+// orientation predicates (predicates.hpp), so that touching counts as intersecting (closed
+// sets, as CGAL's do_intersect) and every answer is the one of real arithmetic.
+//
+// Vertex in tet (Teschner et al. 2003): the barycentric coordinates of p in the tet
+// (v0, v1, v2, v3) are b_i = V_i / V, V = orient3d(v0, v1, v2, v3) and V_i the same with p in
+// place of v_i; p is in the closed tet when every b_i >= 0, i.e. when each V_i has the sign of
+// V or is zero. The signs are exact; the weights are the floating-point V_i (clamped at zero
+// where the exact sign is zero) divided by their sum, so they are >= 0 and sum to 1 within
+// round-off. A tet of either orientation works (a deformed tet may invert); a tet of zero
+// volume has no interior and contains no point for this test.
+//
+// Tet-tet ("exakter Schnitttest zwischen 2 Tetraedern" in the notes), for two tets of nonzero
+// volume A and B: they intersect if and only if
+//   (1) no face plane of either separates them (the other's four vertices strictly outside),
+//   and (2) a vertex of one lies in the other, or an edge of one meets a face of the other
+//   transversally (its endpoints not both in the face's plane).
+// Why this is exact on every configuration: A and B are closed convex polytopes, so if they
+// intersect, a vertex of A n B lies on faces of both; it is then a vertex of one inside the
+// other, or a point where an edge of one meets a (closed) face of the other. An edge lying in
+// a face's plane that meets the face either has an endpoint in it (a vertex inside, case 2),
+// or crosses one of the face's edges, where it meets the neighbouring face transversally, or
+// runs along that edge's line over both its ends (vertices of the other inside). Every test
+// is a sign of orient3d, 16 + 16 face signs and at most 36 edge-edge signs orient3d(a_i, a_k,
+// b_m, b_n), each computed once. This is the separating-axis test (face normals and edge
+// cross products) in the form of orientations: no axis is ever constructed.
+// A tet of zero volume is the union of its four (possibly degenerate) triangles; pairs with
+// one are answered by the general triangle tests below.
+//
+// Segment-triangle (closed, any degeneracy): by orient3d when the segment meets the plane in
+// one point, in the plane (exact orient2d on the coordinate projection that keeps the
+// triangle non-degenerate) when it lies in it, and as three segment-segment tests when the
+// triangle is degenerate.
+#pragma once
+
+#include <array>
+
+#include "odestudy/collision/tet_body.hpp"
+
+namespace odestudy {
+
+using Tet = std::array<Vec3, 4>;
+
+// Whether p lies in the closed tet t; when it does and `weights` is given, its barycentric
+// coordinates there.
+bool point_in_tet(const Vec3& p, const Tet& t, std::array<double, 4>* weights = nullptr);
+
+// Whether the closed tets a and b intersect (exact).
+bool tets_intersect(const Tet& a, const Tet& b);
+
+// Whether the closed segment pq and the closed triangle (t0, t1, t2) intersect (exact).
+bool segment_intersects_triangle(const Vec3& p, const Vec3& q, const Vec3& t0, const Vec3& t1,
+                                 const Vec3& t2);
+
+// Whether the closed segments pq and ab intersect (exact).
+bool segments_intersect(const Vec3& p, const Vec3& q, const Vec3& a, const Vec3& b);
+
+// Where the segment from p to q crosses the triangle (t0, t1, t2), when it meets the
+// triangle's plane in one point inside the closed triangle: x = p + t (q - p) and the
+// barycentric coordinates lambda of x in the triangle (x = sum lambda_k t_k). The decision is
+// exact; t and lambda are floating point (from the same orientations: t = o_p / (o_p - o_q)
+// with o = orient3d(t0, t1, t2, .), lambda_k proportional to orient3d(p, q, t_k+1, t_k+2)).
+struct SegmentCrossing {
+  double t = 0.0;
+  std::array<double, 3> lambda{};
+};
+bool segment_crosses_triangle(const Vec3& p, const Vec3& q, const Vec3& t0, const Vec3& t1,
+                              const Vec3& t2, SegmentCrossing& crossing);
+
+}  // namespace odestudy
