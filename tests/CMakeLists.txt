@@ -10,6 +10,17 @@ target_compile_definitions(odestudy_tests PRIVATE
   ODESTUDY_CLI="$<TARGET_FILE:odestudy>"
   ODESTUDY_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(odestudy_tests odestudy)
+# The collision narrow phase's CGAL oracle: one translation unit, its own object library, so
+# that CGAL's flags (-frounding-math) reach no other test file.
+find_package(CGAL QUIET)
+if(CGAL_FOUND)
+  add_library(odestudy_cgal_oracle OBJECT cgal_oracle_collision.cpp)
+  target_compile_options(odestudy_cgal_oracle PRIVATE ${ODESTUDY_WARNINGS})
+  target_link_libraries(odestudy_cgal_oracle PRIVATE odestudy::core CGAL::CGAL GTest::gtest)
+  target_link_libraries(odestudy_tests PRIVATE odestudy_cgal_oracle)
+else()
+  message(STATUS "CGAL not found: the collision tests run without their CGAL oracle")
+endif()
 # Tests whose name contains "Slow" carry the ctest label "slow" and stay out of the default run.
 gtest_discover_tests(odestudy_tests
   TEST_FILTER "-*Slow*"

@@ -1,0 +1,234 @@
+// The collision narrow phase against CGAL's exact answers (CGAL 5.5,
+// Exact_predicates_exact_constructions_kernel: do_intersect on Tetrahedron_3, Triangle_3 and
+// Segment_3, orientation, bounded_side), on random and near-degenerate configurations: points
+// on a coarse lattice (so that shared vertices, shared edges, coplanar faces, touching at a
+// point and collinear edges are frequent), the same pairs with vertices moved by one ulp or
+// by 2^-40 (denormals among them, next to zero), tets with vertices copied from the other tet
+// (and some of those moved by a hair), and random tets in general position. Every answer must equal
+// CGAL's. The only file that includes CGAL in the tests (slow to compile); it is built as its own
+// object library with CGAL's flags.
+#include <gtest/gtest.h>
+
+#include <CGAL/Exact_predicates_exact_constructions_kernel.h>
+#include <CGAL/intersections.h>
+
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+#include "odestudy/collision/narrow_phase.hpp"
+#include "odestudy/collision/predicates.hpp"
+
+namespace odestudy {
+namespace {
+
+using Kernel = CGAL::Exact_predicates_exact_constructions_kernel;
+using Point = Kernel::Point_3;
+
+Point to_cgal(const Vec3& p) {
+  return Point(p.x(), p.y(), p.z());
+}
+Kernel::Tetrahedron_3 to_cgal(const Tet& t) {
+  return {to_cgal(t[0]), to_cgal(t[1]), to_cgal(t[2]), to_cgal(t[3])};
+}
+bool degenerate(const Tet& t) {
+  return to_cgal(t).is_degenerate();
+}
+
+// Configurations built to be degenerate or nearly so.
+class Generator {
+ public:
+  explicit Generator(unsigned seed) : g_(seed) {}
+
+  // A lattice point {0, .., 3}^3 / 4 (exactly representable), or a random point.
+  Vec3 lattice() {
+    std::uniform_int_distribution<int> i(0, 3);
+    return Vec3(i(g_), i(g_), i(g_)) * 0.25;
+  }
+  Vec3 random() {
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    return Vec3(u(g_), u(g_), u(g_));
+  }
+  // One coordinate moved by one ulp, by 2^-40, or left as it is.
+  Vec3 perturbed(Vec3 p) {
+    std::uniform_int_distribution<int> kind(0, 4), axis(0, 2);
+    const int a = axis(g_);
+    switch (kind(g_)) {
+      case 0:
+        p[a] = std::nextafter(p[a], 2.0);
+        break;
+      case 1:
+        p[a] = std::nextafter(p[a], -2.0);
+        break;
+      case 2:
+        p[a] += std::ldexp(1.0, -40);
+        break;
+      case 3:
+        p[a] -= std::ldexp(1.0, -40);
+        break;
+      default:
+        break;
+    }
+    return p;
+  }
+  // A pair of tets: lattice, lattice sharing 1-3 vertices, perturbed, or random.
+  std::pair<Tet, Tet> pair(int kind) {
+    Tet a, b;
+    for (Vec3& v : a) v = kind == 3 ? random() : lattice();
+    for (Vec3& v : b) v = kind == 3 ? random() : lattice();
+    if (kind == 1) {
+      // 1 to 3 vertices of a copied into b, in half of the pairs then moved by an ulp or
+      // 2^-40: touching, or missing by a hair.
+      std::uniform_int_distribution<int> shared(1, 3), index(0, 3), coin(0, 1);
+      const bool move = coin(g_) == 1;
+      for (int s = shared(g_); s > 0; --s) {
+        const int i = index(g_);
+        b[i] = a[index(g_)];
+        if (move) b[i] = perturbed(b[i]);
+      }
+    }
+    if (kind == 2) {
+      for (Vec3& v : b) v = perturbed(v);
+    }
+    return {a, b};
+  }
+  std::mt19937& engine() { return g_; }
+
+ private:
+  std::mt19937 g_;
+};
+
+struct Tally {
+  long tried = 0, intersecting = 0, disagreements = 0;
+};
+
+TEST(CollisionCgalOracle, TetTetEqualsCgalExactAnswer) {
+  Generator gen(2024);
+  Tally kinds[4];
+  const char* names[4] = {"lattice", "shared vertices", "perturbed", "random"};
+  long degenerate_skipped = 0;
+  for (int trial = 0; trial < 32000; ++trial) {
+    const int kind = trial % 4;
+    const auto [a, b] = gen.pair(kind);
+    if (degenerate(a) || degenerate(b)) {
+      ++degenerate_skipped;  // CGAL's precondition; flat tets are the next test's
+      continue;
+    }
+    const bool expected = CGAL::do_intersect(to_cgal(a), to_cgal(b));
+    Tally& t = kinds[kind];
+    ++t.tried;
+    t.intersecting += expected;
+    const bool found = tets_intersect(a, b);
+    if (found != expected) {
+      ++t.disagreements;
+      ADD_FAILURE() << names[kind] << " pair " << trial << ": ours " << found << ", CGAL "
+                    << expected;
+    }
+    EXPECT_EQ(tets_intersect(b, a), expected) << "not symmetric: " << trial;
+  }
+  for (int k = 0; k < 4; ++k) {
+    std::printf("tet-tet %-16s tried %6ld  intersecting %6ld  disagreements %ld\n", names[k],
+                kinds[k].tried, kinds[k].intersecting, kinds[k].disagreements);
+    // Each kind must give a real mix of answers to mean anything.
+    EXPECT_GT(kinds[k].tried, 4000);
+    EXPECT_GT(kinds[k].intersecting, kinds[k].tried / 20) << names[k];
+    EXPECT_LT(kinds[k].intersecting, kinds[k].tried - kinds[k].tried / 20) << names[k];
+  }
+  std::printf("tet-tet degenerate pairs skipped %ld\n", degenerate_skipped);
+}
+
+TEST(CollisionCgalOracle, FlatTetsEqualTheirTrianglesInCgal) {
+  // A flat tet (zero volume) is the union of its four triangles: against a tet, CGAL's
+  // Triangle_3 / Tetrahedron_3 test on its non-degenerate triangles, against a flat tet the
+  // Triangle_3 / Triangle_3 test.
+  Generator gen(7);
+  std::uniform_int_distribution<int> plane_value(0, 3);
+  long tried = 0, intersecting = 0;
+  constexpr int kFace[4][3] = {{1, 2, 3}, {0, 3, 2}, {0, 1, 3}, {0, 2, 1}};
+  const auto triangles = [&](const Tet& t) {
+    std::vector<Kernel::Triangle_3> r;
+    for (const auto& f : kFace) {
+      Kernel::Triangle_3 tri(to_cgal(t[f[0]]), to_cgal(t[f[1]]), to_cgal(t[f[2]]));
+      if (!tri.is_degenerate()) r.push_back(tri);
+    }
+    return r;
+  };
+  for (int trial = 0; trial < 6000; ++trial) {
+    Tet a, b;
+    // a flat: four lattice points in a lattice plane x, y or z = const.
+    const int axis = trial % 3;
+    const double value = 0.25 * plane_value(gen.engine());
+    for (Vec3& v : a) {
+      v = gen.lattice();
+      v[axis] = value;
+    }
+    for (Vec3& v : b) v = gen.lattice();
+    const bool both_flat = trial % 4 == 0;
+    if (both_flat) {
+      for (Vec3& v : b) v[(axis + 1) % 3] = value;
+    }
+    const auto ta = triangles(a);
+    if (ta.empty() || !degenerate(a)) continue;
+    if (both_flat != degenerate(b)) continue;
+    bool expected = false;
+    if (both_flat) {
+      const auto tb = triangles(b);
+      if (tb.empty()) continue;
+      for (const auto& x : ta)
+        for (const auto& y : tb) expected = expected || CGAL::do_intersect(x, y);
+    } else {
+      for (const auto& x : ta) expected = expected || CGAL::do_intersect(x, to_cgal(b));
+    }
+    ++tried;
+    intersecting += expected;
+    EXPECT_EQ(tets_intersect(a, b), expected) << "trial " << trial;
+    EXPECT_EQ(tets_intersect(b, a), expected) << "trial " << trial;
+  }
+  std::printf("flat tets tried %ld  intersecting %ld\n", tried, intersecting);
+  EXPECT_GT(tried, 3000);
+  EXPECT_GT(intersecting, tried / 10);
+  EXPECT_LT(intersecting, tried - tried / 10);
+}
+
+TEST(CollisionCgalOracle, SegmentTrianglePointTetAndOrientationEqualCgal) {
+  Generator gen(99);
+  long segment_tried = 0, segment_hits = 0, point_tried = 0, point_inside = 0;
+  for (int trial = 0; trial < 30000; ++trial) {
+    const bool perturb = trial % 2 == 1;
+    auto pick = [&] { return perturb ? gen.perturbed(gen.lattice()) : gen.lattice(); };
+    const Vec3 p = pick(), q = pick(), t0 = pick(), t1 = pick(), t2 = pick(), t3 = pick();
+    EXPECT_EQ(orient3d(t0, t1, t2, p), static_cast<int>(CGAL::orientation(to_cgal(t0), to_cgal(t1),
+                                                                          to_cgal(t2), to_cgal(p))))
+        << trial;
+    const Kernel::Triangle_3 tri(to_cgal(t0), to_cgal(t1), to_cgal(t2));
+    if (!tri.is_degenerate() && p != q) {
+      const bool expected = CGAL::do_intersect(Kernel::Segment_3(to_cgal(p), to_cgal(q)), tri);
+      ++segment_tried;
+      segment_hits += expected;
+      EXPECT_EQ(segment_intersects_triangle(p, q, t0, t1, t2), expected) << trial;
+      SegmentCrossing crossing;
+      const bool crosses = segment_crosses_triangle(p, q, t0, t1, t2, crossing);
+      // The transversal crossing is the intersection when pq is not in the triangle's plane.
+      if (CGAL::orientation(to_cgal(t0), to_cgal(t1), to_cgal(t2), to_cgal(p)) != CGAL::COPLANAR ||
+          CGAL::orientation(to_cgal(t0), to_cgal(t1), to_cgal(t2), to_cgal(q)) != CGAL::COPLANAR) {
+        EXPECT_EQ(crosses, expected) << trial;
+      } else {
+        EXPECT_FALSE(crosses) << trial;
+      }
+    }
+    const Tet tet = {t0, t1, t2, t3};
+    if (!degenerate(tet)) {
+      const bool expected = to_cgal(tet).bounded_side(to_cgal(p)) != CGAL::ON_UNBOUNDED_SIDE;
+      ++point_tried;
+      point_inside += expected;
+      EXPECT_EQ(point_in_tet(p, tet), expected) << trial;
+    }
+  }
+  std::printf("segment-triangle tried %ld  hits %ld;  point-in-tet tried %ld  inside %ld\n",
+              segment_tried, segment_hits, point_tried, point_inside);
+  EXPECT_GT(segment_hits, segment_tried / 20);
+  EXPECT_GT(point_inside, point_tried / 20);
+}
+
+}  // namespace
+}  // namespace odestudy
