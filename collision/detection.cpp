@@ -22,6 +22,20 @@ bool excluded_tet_pair(const TetBody& body, SelfSkip skip, std::uint32_t ta, std
   return false;
 }
 
+void CollisionDetector::mark_excluded(std::size_t b, const TetBody& body, std::uint32_t t) {
+  if (++mark_stamp_ == 0) {
+    std::fill(excluded_mark_.begin(), excluded_mark_.end(), 0u);
+    mark_stamp_ = 1;
+  }
+  const std::uint32_t offset = vertex_offset_[b];
+  for (std::uint32_t w : body.tets()[t]) {
+    excluded_mark_[offset + w] = mark_stamp_;
+    if (settings_.self_skip == SelfSkip::one_ring) {
+      for (std::uint32_t n : body.neighbours(w)) excluded_mark_[offset + n] = mark_stamp_;
+    }
+  }
+}
+
 void CollisionDetector::prepare(std::span<const BodyState> bodies) {
   const std::size_t count = bodies.size();
   if (count >= std::size_t{1} << 16)
@@ -58,14 +72,13 @@ void CollisionDetector::prepare(std::span<const BodyState> bodies) {
 
   // The owner of every global index, when the bodies changed.
   if (vertex_offset_ != owner_vertex_offset_ || tet_offset_ != owner_tet_offset_) {
-    vertex_body_.resize(vertices);
     tet_body_.resize(tets);
     for (std::size_t b = 0; b < count; ++b) {
-      std::fill(vertex_body_.begin() + vertex_offset_[b],
-                vertex_body_.begin() + vertex_offset_[b + 1], static_cast<std::uint32_t>(b));
       std::fill(tet_body_.begin() + tet_offset_[b], tet_body_.begin() + tet_offset_[b + 1],
                 static_cast<std::uint32_t>(b));
     }
+    excluded_mark_.assign(vertices, 0);
+    mark_stamp_ = 0;
     owner_vertex_offset_ = vertex_offset_;
     owner_tet_offset_ = tet_offset_;
   }
@@ -88,17 +101,15 @@ void CollisionDetector::detect(std::span<const BodyState> bodies) {
   counters_ = {};
   contacts_.clear();
   tet_pairs_.clear();
-  for_each_vertex_tet_candidate(bodies, [&](std::uint32_t bt, std::uint32_t t, const Tet& tet,
-                                            const Aabb& box, std::uint32_t bv, std::uint32_t v) {
-    ++counters_.vertex_candidates;
-    const Vec3 p = vertex_position(bodies[bv].x, v);
-    if (!box.contains(p)) return;
-    ++counters_.vertex_tests;
-    PointContact c{bv, v, bt, t, {}};
-    if (!point_in_tet(p, tet, &c.weights)) return;
-    ++counters_.vertex_hits;
-    contacts_.push_back(c);
-  });
+  counters_.vertex_candidates =
+      for_each_vertex_tet_candidate(bodies, [&](std::uint32_t bt, std::uint32_t t, const Tet& tet,
+                                                std::uint32_t bv, std::uint32_t v, const Vec3& p) {
+        ++counters_.vertex_tests;
+        PointContact c{bv, v, bt, t, {}};
+        if (!point_in_tet(p, tet, &c.weights)) return;
+        ++counters_.vertex_hits;
+        contacts_.push_back(c);
+      });
   // One contact per (P, Q, vertex): the tet of smallest index.
   std::sort(contacts_.begin(), contacts_.end(), [](const PointContact& a, const PointContact& b) {
     return std::tie(a.body_p, a.body_q, a.vertex, a.tet) <

@@ -6,10 +6,11 @@
 // Point contacts (the paper's pipeline, what the penalty response needs):
 //   1. every vertex is hashed into its cell (spatial_hash.hpp);
 //   2. every tet visits the cells of its bounding box; each vertex found there (of the true
-//      cell) is a candidate pair (vertex, tet), unless it is excluded (below);
-//   3. a candidate whose vertex lies in the tet's bounding box gets the barycentric test
-//      (narrow_phase.hpp); a vertex inside a tet of another body Q, or of its own body away
-//      from its neighbourhood, is a penetrating point of its body in Q.
+//      cell) is a candidate pair (vertex, tet);
+//   3. a candidate whose vertex lies in the tet's bounding box and that is not excluded
+//      (below) gets the barycentric test (narrow_phase.hpp); a vertex inside a tet of
+//      another body Q, or of its own body away from its neighbourhood, is a penetrating
+//      point of its body in Q.
 // A vertex is found in its one cell only, and a tet visits each cell once, so no candidate
 // pair is produced twice, whatever the table size or hash collisions. A vertex inside
 // several tets of Q (on a shared face) keeps the tet of smallest index, so the result does not
@@ -72,8 +73,8 @@ struct TetPair {
 };
 
 struct DetectionCounters {
-  std::size_t vertex_candidates = 0;   // (vertex, tet) pairs from the hash, exclusions applied
-  std::size_t vertex_tests = 0;        // barycentric tests (vertex inside the tet's box)
+  std::size_t vertex_candidates = 0;   // (vertex, tet) pairs sharing a cell (true cell)
+  std::size_t vertex_tests = 0;        // barycentric tests: in the tet's box, not excluded
   std::size_t vertex_hits = 0;         // tests that found the vertex inside
   std::size_t penetrating_points = 0;  // distinct (vertex, other body) contacts
   std::size_t tet_candidates = 0;      // tet pairs with overlapping boxes, exclusions applied
@@ -117,16 +118,21 @@ class CollisionDetector {
   const DetectionCounters& counters() const { return counters_; }
 
   // The broad phases alone (detect() runs them with the narrow phase as visitor):
-  // visit(body_t, t, tet, box, body_v, v) once for every candidate (vertex v, tet t), with
-  // the tet's positions and box.
+  // visit(body_t, t, tet, body_v, v, p) once for every pair (vertex v at p, tet t) to be
+  // tested: found in the tet's cells, inside its box and not excluded. Returns the number of
+  // (vertex, tet) pairs of bodies that may collide found in the tet's cells (true cell).
   template <class Visit>
-  void for_each_vertex_tet_candidate(std::span<const BodyState> bodies, Visit&& visit);
+  std::size_t for_each_vertex_tet_candidate(std::span<const BodyState> bodies, Visit&& visit);
   // visit(body_a, ta, body_b, tb) once for every candidate tet pair, (body_a, ta) < (body_b, tb).
   template <class Visit>
   void for_each_tet_pair_candidate(std::span<const BodyState> bodies, Visit&& visit);
 
  private:
   void prepare(std::span<const BodyState> bodies);
+  // Marks (excluded_mark_ == mark_stamp_) the vertices that tet t of body b is not tested
+  // against: its own, and with one_ring their neighbours. The same sets as
+  // excluded_vertex_tet and excluded_tet_pair, found in O(1) per candidate.
+  void mark_excluded(std::size_t b, const TetBody& body, std::uint32_t t);
   bool inside_other_body_box(std::size_t b, const Vec3& p) const {
     for (std::size_t c = 0; c < body_boxes_.size(); ++c) {
       if (c != b && body_boxes_[c].contains(p)) return true;
@@ -141,21 +147,23 @@ class CollisionDetector {
   }
 
   DetectionSettings settings_;
-  SpatialHash points_;
+  PointHash points_;
   BoxHash tet_boxes_;
   std::vector<Aabb> body_boxes_;
   std::vector<std::uint32_t> vertex_offset_, tet_offset_;  // per body, and the totals last
-  std::vector<std::uint32_t> vertex_body_, tet_body_;      // the body of each global index
+  std::vector<std::uint32_t> tet_body_;                    // the body of each global tet
   std::vector<std::uint32_t> owner_vertex_offset_, owner_tet_offset_;  // what they were made for
   std::size_t configured_vertices_ = 0;
+  std::vector<std::uint32_t> excluded_mark_;  // per global vertex
+  std::uint32_t mark_stamp_ = 0;
   std::vector<PointContact> contacts_;
   std::vector<TetPair> tet_pairs_;
   DetectionCounters counters_;
 };
 
 template <class Visit>
-void CollisionDetector::for_each_vertex_tet_candidate(std::span<const BodyState> bodies,
-                                                      Visit&& visit) {
+std::size_t CollisionDetector::for_each_vertex_tet_candidate(std::span<const BodyState> bodies,
+                                                             Visit&& visit) {
   prepare(bodies);
   points_.clear();
   for (std::size_t b = 0; b < bodies.size(); ++b) {
@@ -164,37 +172,49 @@ void CollisionDetector::for_each_vertex_tet_candidate(std::span<const BodyState>
     for (std::uint32_t v = 0; v < n; ++v) {
       const Vec3 p = vertex_position(body.x, v);
       if (body.self_collision || inside_other_body_box(b, p)) {
-        points_.insert(points_.cell_of(p), vertex_offset_[b] + v);
+        points_.insert(points_.cell_of(p), vertex_offset_[b] + v,
+                       {p.x(), p.y(), p.z(), static_cast<std::uint32_t>(b)});
       }
     }
   }
+  points_.seal();
+  std::size_t found = 0;
   for (std::size_t b = 0; b < bodies.size(); ++b) {
     const BodyState& body = bodies[b];
     const auto tets = static_cast<std::uint32_t>(body.body->tets().size());
+    std::uint32_t marked_tet = ~std::uint32_t{0};
     for (std::uint32_t t = 0; t < tets; ++t) {
       const Tet tet = tet_positions(body, t);
       const Aabb box = box_of(tet);
       if (!body.self_collision && !overlaps_other_body_box(b, box)) continue;
-      const auto consider = [&](std::uint32_t id) {
-        const std::uint32_t bv = vertex_body_[id];
+      // The box test first: it is cheaper than the exclusion's adjacency lookups.
+      const auto consider = [&](std::uint32_t id, const PointPayload& position) {
+        const std::uint32_t bv = position.body;
+        if (bv == b && !body.self_collision) return;
+        ++found;
         const std::uint32_t v = id - vertex_offset_[bv];
-        if (bv == b &&
-            (!body.self_collision || excluded_vertex_tet(*body.body, settings_.self_skip, v, t))) {
-          return;
+        const Vec3 p(position.x, position.y, position.z);
+        if (!box.contains(p)) return;
+        if (bv == b) {
+          // The tet's excluded vertices marked once, when its first own candidate appears.
+          if (marked_tet != t) mark_excluded(b, *body.body, t);
+          marked_tet = t;
+          if (excluded_mark_[vertex_offset_[b] + v] == mark_stamp_) return;
         }
-        visit(static_cast<std::uint32_t>(b), t, tet, box, bv, v);
+        visit(static_cast<std::uint32_t>(b), t, tet, bv, v, p);
       };
       const CellRange range = points_.cells_of(box);
       if (range.count() > static_cast<double>(points_.size())) {
         // More cells than hashed points (a huge or stretched tet): check the points directly.
-        points_.for_each_entry([&](const Cell& c, std::uint32_t id) {
-          if (range.contains(c)) consider(id);
+        points_.for_each_entry([&](const Cell& c, std::uint32_t id, const PointPayload& position) {
+          if (range.contains(c)) consider(id, position);
         });
       } else {
         range.for_each([&](const Cell& c) { points_.for_each_in_cell(c, consider); });
       }
     }
   }
+  return found;
 }
 
 template <class Visit>
@@ -212,16 +232,24 @@ void CollisionDetector::for_each_tet_pair_candidate(std::span<const BodyState> b
       }
     }
   }
+  tet_boxes_.seal();
   for (const BoxHash::Item& item : tet_boxes_.items()) {
     const std::uint32_t a = item.id;
     const std::uint32_t ba = tet_body_[a];
+    const std::uint32_t ta = a - tet_offset_[ba];
+    bool marked = false;
     tet_boxes_.query(item.box, [&](std::uint32_t c) {
       if (c <= a) return;  // each unordered pair once, from its smaller index
       const std::uint32_t bc = tet_body_[c];
-      const std::uint32_t ta = a - tet_offset_[ba], tc = c - tet_offset_[bc];
-      if (ba == bc && (!bodies[ba].self_collision ||
-                       excluded_tet_pair(*bodies[ba].body, settings_.self_skip, ta, tc))) {
-        return;
+      const std::uint32_t tc = c - tet_offset_[bc];
+      if (ba == bc) {
+        if (!bodies[ba].self_collision) return;
+        // Excluded when a vertex of tc is one of ta's excluded vertices (marked once).
+        if (!marked) mark_excluded(ba, *bodies[ba].body, ta);
+        marked = true;
+        for (std::uint32_t w : bodies[ba].body->tets()[tc]) {
+          if (excluded_mark_[vertex_offset_[ba] + w] == mark_stamp_) return;
+        }
       }
       visit(ba, ta, bc, tc);
     });

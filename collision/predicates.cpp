@@ -7,7 +7,9 @@
 //            = bax (cay daz - caz day) + bay (caz dax - cax daz) + baz (cax day - cay dax)
 //
 // Each difference is exact as a two-component expansion (Two-Diff); each product of two such
-// is at most 8 components, each 2x2 minor 16, each scaled minor 64, the sum 192.
+// is at most 8 components, each 2x2 minor 16, each scaled minor 64, the sum 192. When every
+// difference is exact in one double (nearby coordinates: Sterbenz), the same sums have at
+// most 2, 4, 8 and 24 components.
 //
 // The expansions are exact only while no product underflows or overflows. Every nonzero
 // double of magnitude in [2^-250, 2^250] is a multiple of 2^-302, so every difference is, every
@@ -143,29 +145,48 @@ Expansion<2> difference(double a, double b) {
 // The exact product of two expansions: sum over f's components of e scaled by each.
 template <std::size_t N, std::size_t M, std::size_t K>
 Expansion<N> product(const Expansion<M>& e, const Expansion<K>& f) {
-  static_assert(K <= 2);
+  static_assert(K <= 2 && N >= 2 * M * K);
   Expansion<N> result;
   if (f.n == 0) return result;
-  Expansion<2 * M> first;
-  scale(e, f.x[0], first);
   if (f.n == 1) {
-    add(first, Expansion<1>{}, result);
+    scale(e, f.x[0], result);
     return result;
   }
-  Expansion<2 * M> second;
-  scale(e, f.x[1], second);
-  add(first, second, result);
+  if constexpr (K == 2) {
+    Expansion<2 * M> first, second;
+    scale(e, f.x[0], first);
+    scale(e, f.x[1], second);
+    add(first, second, result);
+  }
   return result;
 }
 
-// u v - w z for exact differences u, v, w, z (each at most 2 components): at most 16.
-Expansion<16> minor2(const Expansion<2>& u, const Expansion<2>& v, const Expansion<2>& w,
-                     const Expansion<2>& z) {
-  const Expansion<8> uv = product<8>(u, v);
-  const Expansion<8> wz = product<8>(w, z);
-  Expansion<16> result;
+// u v - w z for exact differences u, v, w, z (each at most D components): at most 4 D^2.
+template <std::size_t D>
+Expansion<4 * D * D> minor2(const Expansion<D>& u, const Expansion<D>& v, const Expansion<D>& w,
+                            const Expansion<D>& z) {
+  const Expansion<2 * D* D> uv = product<2 * D * D>(u, v);
+  const Expansion<2 * D* D> wz = product<2 * D * D>(w, z);
+  Expansion<4 * D * D> result;
   add(uv, negated(wz), result);
   return result;
+}
+
+// bax (cay daz - caz day) + bay (caz dax - cax daz) + baz (cax day - cay dax) for the nine
+// exact differences d = (bax, bay, baz, cax, cay, caz, dax, day, daz) of at most D components.
+template <std::size_t D>
+int orient3d_of_differences(const std::array<Expansion<D>, 9>& d) {
+  constexpr std::size_t kTerm = 8 * D * D * D;
+  const auto term = [&](int outer, int u, int v, int w, int z) {
+    return product<kTerm>(minor2(d[u], d[v], d[w], d[z]), d[outer]);
+  };
+  const Expansion<kTerm> t1 = term(0, 4, 8, 5, 7), t2 = term(1, 5, 6, 3, 8),
+                         t3 = term(2, 3, 7, 4, 6);
+  Expansion<2 * kTerm> t12;
+  add(t1, t2, t12);
+  Expansion<3 * kTerm> det;
+  add(t12, t3, det);
+  return det.sign();
 }
 
 // ---- the big-integer fallback -------------------------------------------------------------
@@ -334,26 +355,29 @@ int orient2d_big(double ax, double ay, double bx, double by, double cx, double c
 
 }  // namespace
 
-int orient3d_exact(const double* a, const double* b, const double* c, const double* d) {
-  if (!in_expansion_range(
-          {a[0], a[1], a[2], b[0], b[1], b[2], c[0], c[1], c[2], d[0], d[1], d[2]})) {
-    return orient3d_big(a, b, c, d);
+int orient3d_exact(const double* a, const double* b, const double* c, const double* d_point) {
+  if (!in_expansion_range({a[0], a[1], a[2], b[0], b[1], b[2], c[0], c[1], c[2], d_point[0],
+                           d_point[1], d_point[2]})) {
+    return orient3d_big(a, b, c, d_point);
   }
-  const Expansion<2> bax = difference(b[0], a[0]), bay = difference(b[1], a[1]),
-                     baz = difference(b[2], a[2]);
-  const Expansion<2> cax = difference(c[0], a[0]), cay = difference(c[1], a[1]),
-                     caz = difference(c[2], a[2]);
-  const Expansion<2> dax = difference(d[0], a[0]), day = difference(d[1], a[1]),
-                     daz = difference(d[2], a[2]);
-  // bax (cay daz - caz day) + bay (caz dax - cax daz) + baz (cax day - cay dax)
-  const Expansion<64> t1 = product<64>(minor2(cay, daz, caz, day), bax);
-  const Expansion<64> t2 = product<64>(minor2(caz, dax, cax, daz), bay);
-  const Expansion<64> t3 = product<64>(minor2(cax, day, cay, dax), baz);
-  Expansion<128> t12;
-  add(t1, t2, t12);
-  Expansion<192> det;
-  add(t12, t3, det);
-  return det.sign();
+  std::array<Expansion<2>, 9> d;
+  bool single = true;  // every difference exact in one double (common: nearby coordinates)
+  for (int k = 0; k < 3; ++k) {
+    d[k] = difference(b[k], a[k]);
+    d[3 + k] = difference(c[k], a[k]);
+    d[6 + k] = difference(d_point[k], a[k]);
+  }
+  for (const Expansion<2>& e : d) single = single && e.n <= 1;
+  if (single) {
+    // At most 24 components instead of 192.
+    std::array<Expansion<1>, 9> d1;
+    for (int k = 0; k < 9; ++k) {
+      d1[k].n = d[k].n;
+      d1[k].x[0] = d[k].n == 1 ? d[k].x[0] : 0.0;
+    }
+    return orient3d_of_differences(d1);
+  }
+  return orient3d_of_differences(d);
 }
 
 int orient2d_exact(double ax, double ay, double bx, double by, double cx, double cy) {

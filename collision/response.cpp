@@ -179,6 +179,7 @@ void PenaltyResponse::insert_surface(const BodyState& q, const Aabb* region) {
       triangles_.insert(static_cast<std::uint32_t>(s), box);
     }
   }
+  triangles_.seal();
 }
 
 void PenaltyResponse::consistent_pair(std::span<const BodyState> bodies, std::size_t begin,

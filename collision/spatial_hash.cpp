@@ -4,29 +4,6 @@
 
 namespace odestudy {
 
-void SpatialHash::configure(double cell_size, std::size_t table_size) {
-  if (!(cell_size > 0.0) || !std::isfinite(cell_size)) {
-    throw std::invalid_argument("SpatialHash: the cell size must be finite and > 0");
-  }
-  if (table_size < 1 || table_size > std::size_t{1} << 31) {
-    throw std::invalid_argument("SpatialHash: the table size must be in [1, 2^31]");
-  }
-  cell_size_ = cell_size;
-  inverse_cell_size_ = 1.0 / cell_size;
-  buckets_.assign(table_size, Bucket{});
-  entries_.clear();
-  now_ = 1;
-}
-
-void SpatialHash::clear() {
-  entries_.clear();
-  if (++now_ == 0) {
-    // After 2^32 - 1 clears the stamps wrap: sweep once, so no old bucket looks current.
-    for (Bucket& b : buckets_) b = Bucket{};
-    now_ = 1;
-  }
-}
-
 void BoxHash::clear() {
   hash_.clear();
   items_.clear();

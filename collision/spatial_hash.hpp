@@ -12,10 +12,12 @@
 // so a diverging simulation cannot overflow them.
 //
 // Each bucket carries a time stamp: clear() only advances the current stamp, and a bucket
-// whose stamp is older is empty. Clearing is O(1) and the table is never swept. Entries of a
-// bucket form a singly linked list and record their true cell: a query of cell c returns only
-// entries of c, never those of other cells hashed to the same bucket (hash collisions cost
-// time, not correctness; even T = 1 gives exact answers).
+// whose stamp is older is empty. Clearing is O(1) and the table is never swept. After the
+// inserts, seal() sorts the entries by bucket (radix sort, O(entries)) so that each bucket's
+// entries are one contiguous run, and stamps the buckets it fills with their run. Entries
+// record their true cell: a query of cell c returns only entries of c, never those of other
+// cells hashed to the same bucket (hash collisions cost time, not correctness; even T = 1
+// gives exact answers).
 //
 // BoxHash stores boxes (a tet's or a triangle's bounding box) in every cell they cover and
 // answers "which stored boxes overlap this box", each once: a pair of boxes is reported only
@@ -28,8 +30,11 @@
 #include <Eigen/Core>
 
 #include <algorithm>
+#include <array>
+#include <cassert>
 #include <cmath>
 #include <cstdint>
+#include <stdexcept>
 #include <vector>
 
 namespace odestudy {
@@ -84,10 +89,35 @@ struct Aabb {
   }
 };
 
-class SpatialHash {
+// What an entry carries besides its id: nothing, or (for points) a copy of the position and
+// the body, so that a query reads them from the entry it has just loaded.
+struct NoPayload {};
+struct PointPayload {
+  double x = 0.0, y = 0.0, z = 0.0;
+  std::uint32_t body = 0;
+};
+
+// Entries are inserted, then seal() sorts them by bucket (a radix sort, O(entries), no pass
+// over the table) and stamps the buckets it fills with where their run starts and how long it
+// is: a bucket's entries are contiguous in memory, and a query walks them in one sweep.
+template <class Payload>
+class BasicSpatialHash {
  public:
-  // Sizes the table (setup: allocates). cell_size > 0, table_size >= 1.
-  void configure(double cell_size, std::size_t table_size);
+  // Sizes the table (setup: allocates). cell_size > 0 and finite, 1 <= table_size <= 2^31.
+  void configure(double cell_size, std::size_t table_size) {
+    if (!(cell_size > 0.0) || !std::isfinite(cell_size)) {
+      throw std::invalid_argument("SpatialHash: the cell size must be finite and > 0");
+    }
+    if (table_size < 1 || table_size > std::size_t{1} << 31) {
+      throw std::invalid_argument("SpatialHash: the table size must be in [1, 2^31]");
+    }
+    cell_size_ = cell_size;
+    inverse_cell_size_ = 1.0 / cell_size;
+    buckets_.assign(table_size, Bucket{});
+    magic_ = ~std::uint64_t{0} / table_size + 1;  // wraps to 0 for T = 1, where h mod 1 = 0
+    entries_.clear();
+    now_ = 1;
+  }
   double cell_size() const { return cell_size_; }
   std::size_t table_size() const { return buckets_.size(); }
 
@@ -97,39 +127,49 @@ class SpatialHash {
   CellRange cells_of(const Aabb& box) const { return {cell_of(box.lo), cell_of(box.hi)}; }
 
   // (x 73856093 xor y 19349663 xor z 83492791) mod T, in unsigned 32-bit arithmetic.
-  std::size_t bucket_of(const Cell& c) const {
+  std::uint32_t bucket_of(const Cell& c) const {
     const std::uint32_t h = (static_cast<std::uint32_t>(c.x) * 73856093u) ^
                             (static_cast<std::uint32_t>(c.y) * 19349663u) ^
                             (static_cast<std::uint32_t>(c.z) * 83492791u);
-    return h % static_cast<std::uint32_t>(buckets_.size());
+    // h mod T without a division (D. Lemire, O. Kaser, N. Kurz, "Faster remainder by direct
+    // computation", 2019): exact for 32-bit h and T; magic_ = floor((2^64 - 1) / T) + 1.
+    __extension__ using Uint128 = unsigned __int128;
+    const std::uint64_t fraction = magic_ * h;
+    return static_cast<std::uint32_t>((static_cast<Uint128>(fraction) * buckets_.size()) >> 64);
   }
 
   // Empties the table in O(1) (a new time stamp); the entries' storage is kept.
-  void clear();
-  void insert(const Cell& c, std::uint32_t id) {
-    Bucket& b = buckets_[bucket_of(c)];
-    if (b.stamp != now_) {
-      b.stamp = now_;
-      b.head = -1;
+  void clear() {
+    entries_.clear();
+    sealed_ = false;
+    if (++now_ == 0) {
+      // After 2^32 - 1 clears the stamps wrap: sweep once, so no old bucket looks current.
+      for (Bucket& b : buckets_) b = Bucket{};
+      now_ = 1;
     }
-    entries_.push_back({c, id, b.head});
-    b.head = static_cast<std::int32_t>(entries_.size() - 1);
   }
+  void insert(const Cell& c, std::uint32_t id, const Payload& payload = {}) {
+    entries_.push_back({c, id, bucket_of(c), payload});
+    sealed_ = false;
+  }
+  // Sorts the entries by bucket and stamps the buckets; queries need it after inserts.
+  void seal();
   std::size_t size() const { return entries_.size(); }
 
-  // f(id) for every entry inserted with cell c since the last clear().
+  // f(id, payload) for every entry inserted with cell c since the last clear().
   template <class F>
   void for_each_in_cell(const Cell& c, F&& f) const {
+    assert(sealed_);
     const Bucket& b = buckets_[bucket_of(c)];
     if (b.stamp != now_) return;
-    for (std::int32_t e = b.head; e >= 0; e = entries_[e].next) {
-      if (entries_[e].cell == c) f(entries_[e].id);
+    for (std::uint32_t e = b.start, end = b.start + b.count; e < end; ++e) {
+      if (entries_[e].cell == c) f(entries_[e].id, entries_[e].payload);
     }
   }
-  // f(cell, id) for every entry, in insertion order.
+  // f(cell, id, payload) for every entry.
   template <class F>
   void for_each_entry(F&& f) const {
-    for (const Entry& e : entries_) f(e.cell, e.id);
+    for (const Entry& e : entries_) f(e.cell, e.id, e.payload);
   }
 
  private:
@@ -146,18 +186,53 @@ class SpatialHash {
 
   struct Bucket {
     std::uint32_t stamp = 0;
-    std::int32_t head = -1;
+    std::uint32_t start = 0, count = 0;
   };
   struct Entry {
     Cell cell;
     std::uint32_t id;
-    std::int32_t next;
+    std::uint32_t bucket;
+    [[no_unique_address]] Payload payload;
   };
   double cell_size_ = 1.0, inverse_cell_size_ = 1.0;
+  std::uint64_t magic_ = 0;
   std::vector<Bucket> buckets_;
-  std::vector<Entry> entries_;
+  std::vector<Entry> entries_, sorted_;
+  std::vector<std::uint32_t> counts_;
   std::uint32_t now_ = 1;
+  bool sealed_ = true;
 };
+
+template <class Payload>
+void BasicSpatialHash<Payload>::seal() {
+  // LSD radix sort by bucket, 11 bits a pass, as many passes as the table size needs; stable,
+  // so each bucket keeps the insertion order.
+  constexpr unsigned kBits = 11, kRadix = 1u << kBits;
+  counts_.resize(kRadix);
+  sorted_.resize(entries_.size());
+  for (unsigned shift = 0; (std::uint64_t{buckets_.size() - 1} >> shift) > 0; shift += kBits) {
+    std::fill(counts_.begin(), counts_.end(), 0u);
+    for (const Entry& e : entries_) ++counts_[(e.bucket >> shift) & (kRadix - 1)];
+    std::uint32_t sum = 0;
+    for (std::uint32_t& c : counts_) {
+      const std::uint32_t n = c;
+      c = sum;
+      sum += n;
+    }
+    for (const Entry& e : entries_) sorted_[counts_[(e.bucket >> shift) & (kRadix - 1)]++] = e;
+    entries_.swap(sorted_);
+  }
+  for (std::uint32_t i = 0; i < entries_.size();) {
+    std::uint32_t j = i + 1;
+    while (j < entries_.size() && entries_[j].bucket == entries_[i].bucket) ++j;
+    buckets_[entries_[i].bucket] = {now_, i, j - i};
+    i = j;
+  }
+  sealed_ = true;
+}
+
+using SpatialHash = BasicSpatialHash<NoPayload>;
+using PointHash = BasicSpatialHash<PointPayload>;
 
 class BoxHash {
  public:
@@ -169,6 +244,7 @@ class BoxHash {
   const SpatialHash& hash() const { return hash_; }
   void clear();
   void insert(std::uint32_t id, const Aabb& box);
+  void seal() { hash_.seal(); }  // after the inserts, before the queries
   std::size_t size() const { return items_.size(); }
 
   // f(id) once for every stored box that overlaps `box` (closed boxes).
@@ -182,7 +258,7 @@ class BoxHash {
       return;
     }
     range.for_each([&](const Cell& c) {
-      hash_.for_each_in_cell(c, [&](std::uint32_t k) {
+      hash_.for_each_in_cell(c, [&](std::uint32_t k, NoPayload) {
         const Item& item = items_[k];
         if (max_cell(item.cells.lo, range.lo) == c && item.box.overlaps(box)) f(item.id);
       });
@@ -201,7 +277,7 @@ class BoxHash {
   };
   template <class F>
   void for_each_in_cell(const Cell& c, F&& f) const {
-    hash_.for_each_in_cell(c, [&](std::uint32_t k) { f(items_[k]); });
+    hash_.for_each_in_cell(c, [&](std::uint32_t k, NoPayload) { f(items_[k]); });
   }
   template <class F>
   void for_each_oversized(F&& f) const {

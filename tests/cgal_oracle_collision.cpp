@@ -230,5 +230,44 @@ TEST(CollisionCgalOracle, SegmentTrianglePointTetAndOrientationEqualCgal) {
   EXPECT_GT(point_inside, point_tried / 20);
 }
 
+TEST(CollisionCgalOracle, OrientationsEqualCgalOverTheWholeExponentRange) {
+  // d = a + s (b - a) + t (c - a) evaluated in floating point: nearly coplanar, the plain
+  // determinant's sign often wrong. Coordinates of one scale 2^e per configuration (e from
+  // -1074 to 1000, so denormals and huge values take the big-integer path), or of mixed
+  // scales within a point (differences of two components), plus exact copies of a.
+  std::mt19937_64 g(5);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::uniform_int_distribution<int> exponent(-1074, 1000), small(-60, 60), kind(0, 3);
+  long tried = 0, zero = 0;
+  for (int trial = 0; trial < 40000; ++trial) {
+    const int k = kind(g);
+    const int e = k == 0 ? exponent(g) : small(g);
+    const auto coordinate = [&] {
+      const double x = std::ldexp(u(g), k == 1 ? small(g) : e);
+      return k == 2 ? std::ldexp(std::round(std::ldexp(x, -e + 20)), e - 20) : x;
+    };
+    const Vec3 a(coordinate(), coordinate(), coordinate()),
+        b(coordinate(), coordinate(), coordinate()), c(coordinate(), coordinate(), coordinate());
+    const double s = u(g), t = u(g);
+    Vec3 d = a + s * (b - a) + t * (c - a);
+    if (k == 3) d = trial % 2 ? a : b;  // a repeated point: exactly zero
+    if (!d.allFinite()) continue;
+    const int expected =
+        static_cast<int>(CGAL::orientation(to_cgal(a), to_cgal(b), to_cgal(c), to_cgal(d)));
+    ++tried;
+    zero += expected == 0;
+    EXPECT_EQ(orient3d(a, b, c, d), expected) << "trial " << trial;
+    // orient2d on the first two coordinates against CGAL's 2D orientation.
+    using Point2 = Kernel::Point_2;
+    EXPECT_EQ(orient2d(a.x(), a.y(), b.x(), b.y(), d.x(), d.y()),
+              static_cast<int>(CGAL::orientation(Point2(a.x(), a.y()), Point2(b.x(), b.y()),
+                                                 Point2(d.x(), d.y()))))
+        << "trial " << trial;
+  }
+  std::printf("orientation tried %ld  zero %ld\n", tried, zero);
+  EXPECT_GT(tried, 35000);
+  EXPECT_GT(zero, 5000);
+}
+
 }  // namespace
 }  // namespace odestudy

@@ -144,13 +144,15 @@ TEST(CollisionSpatialHash, QueriesReturnTheTrueCellOnlyAndClearIsAStamp) {
   h.insert(Cell{0, 0, 0}, 1);
   h.insert(Cell{-1, 0, 0}, 2);
   h.insert(Cell{0, 0, 0}, 3);
+  h.seal();
   std::vector<std::uint32_t> found;
-  h.for_each_in_cell(Cell{0, 0, 0}, [&](std::uint32_t id) { found.push_back(id); });
+  h.for_each_in_cell(Cell{0, 0, 0}, [&](std::uint32_t id, NoPayload) { found.push_back(id); });
   std::sort(found.begin(), found.end());
   EXPECT_EQ(found, (std::vector<std::uint32_t>{1, 3}));
   h.clear();
+  h.seal();
   found.clear();
-  h.for_each_in_cell(Cell{0, 0, 0}, [&](std::uint32_t id) { found.push_back(id); });
+  h.for_each_in_cell(Cell{0, 0, 0}, [&](std::uint32_t id, NoPayload) { found.push_back(id); });
   EXPECT_TRUE(found.empty());
   EXPECT_EQ(next_prime(1), 2u);
   EXPECT_EQ(next_prime(8), 11u);
@@ -177,6 +179,7 @@ TEST(CollisionSpatialHash, BoxQueriesReportEachOverlappingBoxOnce) {
       hash.configure(l, table);
       for (std::size_t i = 0; i < boxes.size(); ++i)
         hash.insert(static_cast<std::uint32_t>(i), boxes[i]);
+      hash.seal();
       for (std::size_t q = 0; q < boxes.size(); q += 7) {
         std::vector<std::uint32_t> found;
         hash.query(boxes[q], [&](std::uint32_t id) { found.push_back(id); });
@@ -346,8 +349,8 @@ TEST(CollisionBroadPhase, EqualsBruteForceOverTableAndCellSizes) {
           CollisionDetector detector({factor * mean_edge, table, skip, table > 7 || factor >= 2.0});
           std::vector<VertexTetPair> candidates;
           detector.for_each_vertex_tet_candidate(
-              bodies, [&](std::uint32_t bt, std::uint32_t t, const Tet&, const Aabb&,
-                          std::uint32_t bv, std::uint32_t v) {
+              bodies, [&](std::uint32_t bt, std::uint32_t t, const Tet&, std::uint32_t bv,
+                          std::uint32_t v, const Vec3&) {
                 candidates.push_back({bt, t, bv, v});
               });
           std::sort(candidates.begin(), candidates.end());
@@ -392,7 +395,8 @@ TEST(CollisionBroadPhase, EqualsBruteForceOverTableAndCellSizes) {
             EXPECT_EQ(c.tet, it->second) << where;
             ++it;
           }
-          EXPECT_EQ(detector.counters().vertex_candidates, candidates.size()) << where;
+          EXPECT_EQ(detector.counters().vertex_tests, candidates.size()) << where;
+          EXPECT_GE(detector.counters().vertex_candidates, candidates.size()) << where;
           EXPECT_EQ(detector.counters().vertex_hits, expected.size()) << where;
           if (tet_pairs) {
             EXPECT_EQ(detector.counters().tet_candidates, pair_candidates.size()) << where;
