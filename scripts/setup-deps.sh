@@ -22,7 +22,7 @@ groups=(
   "core libraries (Eigen, SUNDIALS, fmt, JSON, CLI11, Spectra, Boost)|libeigen3-dev libsundials-dev libfmt-dev nlohmann-json3-dev libcli11-dev libspectra-dev libboost-dev"
   "tests and benchmarks (GoogleTest, Google Benchmark)|libgtest-dev libgmock-dev libbenchmark-dev"
   "reports (matplotlib)|python3-matplotlib"
-  "mesher (CGAL)|libcgal-dev"
+  "mesher and collisions (CGAL; FCL as a benchmark peer)|libcgal-dev libfcl-dev"
   "sparse direct solver (CHOLMOD, OpenBLAS)|libsuitesparse-dev libopenblas0-pthread"
   "local server (cpp-httplib)|libcpp-httplib-dev"
   "MPI (Open MPI)|openmpi-bin libopenmpi-dev"

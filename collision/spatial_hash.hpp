@@ -1,0 +1,297 @@
+// The spatial hash of M. Teschner, B. Heidelberger, M. Müller, D. Pomeranets, M. Gross,
+// "Optimized Spatial Hashing for Collision Detection of Deformable Objects", VMV 2003:
+//
+//   cell(p) = (floor(p_x / l), floor(p_y / l), floor(p_z / l))       integer cell coordinates
+//   hash(i, j, k) = (i 73856093 xor j 19349663 xor k 83492791) mod T
+//
+// with l the cell size (about the mean edge length) and T the table size (a prime, about the
+// number of entries). floor, not truncation toward zero, so that cells -1 and 0 are distinct;
+// the products are taken in unsigned 32-bit arithmetic (wrapping, as the paper's 32-bit
+// integers), so the xor is never negative and neither is its remainder. Cell coordinates are
+// clamped to +-2^30 (far beyond any scene; a non-finite coordinate lands on the lower clamp),
+// so a diverging simulation cannot overflow them.
+//
+// Each bucket carries a time stamp: clear() only advances the current stamp, and a bucket
+// whose stamp is older is empty. Clearing is O(1) and the table is never swept. After the
+// inserts, seal() sorts the entries by bucket (radix sort, O(entries)) so that each bucket's
+// entries are one contiguous run, and stamps the buckets it fills with their run. Entries
+// record their true cell: a query of cell c returns only entries of c, never those of other
+// cells hashed to the same bucket (hash collisions cost time, not correctness; even T = 1
+// gives exact answers).
+//
+// BoxHash stores boxes (a tet's or a triangle's bounding box) in every cell they cover and
+// answers "which stored boxes overlap this box", each once: a pair of boxes is reported only
+// from the cell max(lo_a, lo_b) (componentwise), the first cell the two cell ranges share.
+// Boxes covering more than kMaxCells cells go to a short list that every query checks
+// directly, and a query covering more cells than there are stored boxes checks every box:
+// neither a stretched tet nor a tiny cell size can make the cost unbounded.
+#pragma once
+
+#include <Eigen/Core>
+
+#include <algorithm>
+#include <array>
+#include <cassert>
+#include <cmath>
+#include <cstdint>
+#include <stdexcept>
+#include <vector>
+
+namespace odestudy {
+
+struct Cell {
+  std::int32_t x = 0, y = 0, z = 0;
+  bool operator==(const Cell&) const = default;
+};
+
+// The componentwise maximum (the first cell two ranges share).
+inline Cell max_cell(const Cell& a, const Cell& b) {
+  return {std::max(a.x, b.x), std::max(a.y, b.y), std::max(a.z, b.z)};
+}
+
+// The closed range lo <= cell <= hi (componentwise).
+struct CellRange {
+  Cell lo, hi;
+  // The number of cells, in double (it can exceed any integer type for huge boxes).
+  double count() const {
+    const auto extent = [](std::int32_t a, std::int32_t b) {
+      return static_cast<double>(b) - static_cast<double>(a) + 1.0;
+    };
+    return extent(lo.x, hi.x) * extent(lo.y, hi.y) * extent(lo.z, hi.z);
+  }
+  bool contains(const Cell& c) const {
+    return lo.x <= c.x && c.x <= hi.x && lo.y <= c.y && c.y <= hi.y && lo.z <= c.z && c.z <= hi.z;
+  }
+  template <class F>
+  void for_each(F&& f) const {
+    for (std::int32_t z = lo.z; z <= hi.z; ++z)
+      for (std::int32_t y = lo.y; y <= hi.y; ++y)
+        for (std::int32_t x = lo.x; x <= hi.x; ++x) f(Cell{x, y, z});
+  }
+};
+
+// A closed axis-aligned box.
+struct Aabb {
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(HUGE_VAL);
+  Eigen::Vector3d hi = Eigen::Vector3d::Constant(-HUGE_VAL);
+
+  void extend(const Eigen::Vector3d& p) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  bool contains(const Eigen::Vector3d& p) const {
+    return lo.x() <= p.x() && p.x() <= hi.x() && lo.y() <= p.y() && p.y() <= hi.y() &&
+           lo.z() <= p.z() && p.z() <= hi.z();
+  }
+  bool overlaps(const Aabb& b) const {
+    return lo.x() <= b.hi.x() && b.lo.x() <= hi.x() && lo.y() <= b.hi.y() && b.lo.y() <= hi.y() &&
+           lo.z() <= b.hi.z() && b.lo.z() <= hi.z();
+  }
+};
+
+// What an entry carries besides its id: nothing, or (for points) a copy of the position and
+// the body, so that a query reads them from the entry it has just loaded.
+struct NoPayload {};
+struct PointPayload {
+  double x = 0.0, y = 0.0, z = 0.0;
+  std::uint32_t body = 0;
+};
+
+// Entries are inserted, then seal() sorts them by bucket (a radix sort, O(entries), no pass
+// over the table) and stamps the buckets it fills with where their run starts and how long it
+// is: a bucket's entries are contiguous in memory, and a query walks them in one sweep.
+template <class Payload>
+class BasicSpatialHash {
+ public:
+  // Sizes the table (setup: allocates). cell_size > 0 and finite, 1 <= table_size <= 2^31.
+  void configure(double cell_size, std::size_t table_size) {
+    if (!(cell_size > 0.0) || !std::isfinite(cell_size)) {
+      throw std::invalid_argument("SpatialHash: the cell size must be finite and > 0");
+    }
+    if (table_size < 1 || table_size > std::size_t{1} << 31) {
+      throw std::invalid_argument("SpatialHash: the table size must be in [1, 2^31]");
+    }
+    cell_size_ = cell_size;
+    inverse_cell_size_ = 1.0 / cell_size;
+    buckets_.assign(table_size, Bucket{});
+    magic_ = ~std::uint64_t{0} / table_size + 1;  // wraps to 0 for T = 1, where h mod 1 = 0
+    entries_.clear();
+    now_ = 1;
+  }
+  double cell_size() const { return cell_size_; }
+  std::size_t table_size() const { return buckets_.size(); }
+
+  Cell cell_of(const Eigen::Vector3d& p) const {
+    return {coordinate(p.x()), coordinate(p.y()), coordinate(p.z())};
+  }
+  CellRange cells_of(const Aabb& box) const { return {cell_of(box.lo), cell_of(box.hi)}; }
+
+  // (x 73856093 xor y 19349663 xor z 83492791) mod T, in unsigned 32-bit arithmetic.
+  std::uint32_t bucket_of(const Cell& c) const {
+    const std::uint32_t h = (static_cast<std::uint32_t>(c.x) * 73856093u) ^
+                            (static_cast<std::uint32_t>(c.y) * 19349663u) ^
+                            (static_cast<std::uint32_t>(c.z) * 83492791u);
+    // h mod T without a division (D. Lemire, O. Kaser, N. Kurz, "Faster remainder by direct
+    // computation", 2019): exact for 32-bit h and T; magic_ = floor((2^64 - 1) / T) + 1.
+    __extension__ using Uint128 = unsigned __int128;
+    const std::uint64_t fraction = magic_ * h;
+    return static_cast<std::uint32_t>((static_cast<Uint128>(fraction) * buckets_.size()) >> 64);
+  }
+
+  // Empties the table in O(1) (a new time stamp); the entries' storage is kept.
+  void clear() {
+    entries_.clear();
+    sealed_ = false;
+    if (++now_ == 0) {
+      // After 2^32 - 1 clears the stamps wrap: sweep once, so no old bucket looks current.
+      for (Bucket& b : buckets_) b = Bucket{};
+      now_ = 1;
+    }
+  }
+  void insert(const Cell& c, std::uint32_t id, const Payload& payload = {}) {
+    entries_.push_back({c, id, bucket_of(c), payload});
+    sealed_ = false;
+  }
+  // Sorts the entries by bucket and stamps the buckets; queries need it after inserts.
+  void seal();
+  std::size_t size() const { return entries_.size(); }
+
+  // f(id, payload) for every entry inserted with cell c since the last clear().
+  template <class F>
+  void for_each_in_cell(const Cell& c, F&& f) const {
+    assert(sealed_);
+    const Bucket& b = buckets_[bucket_of(c)];
+    if (b.stamp != now_) return;
+    for (std::uint32_t e = b.start, end = b.start + b.count; e < end; ++e) {
+      if (entries_[e].cell == c) f(entries_[e].id, entries_[e].payload);
+    }
+  }
+  // f(cell, id, payload) for every entry.
+  template <class F>
+  void for_each_entry(F&& f) const {
+    for (const Entry& e : entries_) f(e.cell, e.id, e.payload);
+  }
+
+ private:
+  // floor(v / l) clamped to +-2^30 (NaN to the lower clamp): truncation, corrected by one
+  // below zero, is floor for every value in the clamped range.
+  std::int32_t coordinate(double v) const {
+    constexpr double kLimit = 1073741824.0;  // 2^30
+    double s = v * inverse_cell_size_;
+    if (!(s >= -kLimit)) s = -kLimit;
+    if (s > kLimit) s = kLimit;
+    const auto i = static_cast<std::int32_t>(s);
+    return i - (s < static_cast<double>(i));
+  }
+
+  struct Bucket {
+    std::uint32_t stamp = 0;
+    std::uint32_t start = 0, count = 0;
+  };
+  struct Entry {
+    Cell cell;
+    std::uint32_t id;
+    std::uint32_t bucket;
+    [[no_unique_address]] Payload payload;
+  };
+  double cell_size_ = 1.0, inverse_cell_size_ = 1.0;
+  std::uint64_t magic_ = 0;
+  std::vector<Bucket> buckets_;
+  std::vector<Entry> entries_, sorted_;
+  std::vector<std::uint32_t> counts_;
+  std::uint32_t now_ = 1;
+  bool sealed_ = true;
+};
+
+template <class Payload>
+void BasicSpatialHash<Payload>::seal() {
+  // LSD radix sort by bucket, 11 bits a pass, as many passes as the table size needs; stable,
+  // so each bucket keeps the insertion order.
+  constexpr unsigned kBits = 11, kRadix = 1u << kBits;
+  counts_.resize(kRadix);
+  sorted_.resize(entries_.size());
+  for (unsigned shift = 0; (std::uint64_t{buckets_.size() - 1} >> shift) > 0; shift += kBits) {
+    std::fill(counts_.begin(), counts_.end(), 0u);
+    for (const Entry& e : entries_) ++counts_[(e.bucket >> shift) & (kRadix - 1)];
+    std::uint32_t sum = 0;
+    for (std::uint32_t& c : counts_) {
+      const std::uint32_t n = c;
+      c = sum;
+      sum += n;
+    }
+    for (const Entry& e : entries_) sorted_[counts_[(e.bucket >> shift) & (kRadix - 1)]++] = e;
+    entries_.swap(sorted_);
+  }
+  for (std::uint32_t i = 0; i < entries_.size();) {
+    std::uint32_t j = i + 1;
+    while (j < entries_.size() && entries_[j].bucket == entries_[i].bucket) ++j;
+    buckets_[entries_[i].bucket] = {now_, i, j - i};
+    i = j;
+  }
+  sealed_ = true;
+}
+
+using SpatialHash = BasicSpatialHash<NoPayload>;
+using PointHash = BasicSpatialHash<PointPayload>;
+
+class BoxHash {
+ public:
+  static constexpr double kMaxCells = 64.0;
+
+  void configure(double cell_size, std::size_t table_size) {
+    hash_.configure(cell_size, table_size);
+  }
+  const SpatialHash& hash() const { return hash_; }
+  void clear();
+  void insert(std::uint32_t id, const Aabb& box);
+  void seal() { hash_.seal(); }  // after the inserts, before the queries
+  std::size_t size() const { return items_.size(); }
+
+  // f(id) once for every stored box that overlaps `box` (closed boxes).
+  template <class F>
+  void query(const Aabb& box, F&& f) const {
+    const CellRange range = hash_.cells_of(box);
+    if (range.count() > std::max(kMaxCells, static_cast<double>(items_.size()))) {
+      for (const Item& item : items_) {
+        if (item.box.overlaps(box)) f(item.id);
+      }
+      return;
+    }
+    range.for_each([&](const Cell& c) {
+      hash_.for_each_in_cell(c, [&](std::uint32_t k, NoPayload) {
+        const Item& item = items_[k];
+        if (max_cell(item.cells.lo, range.lo) == c && item.box.overlaps(box)) f(item.id);
+      });
+    });
+    for (std::uint32_t k : oversized_) {
+      if (items_[k].box.overlaps(box)) f(items_[k].id);
+    }
+  }
+
+  // For searches by cells (the closest-point rings): f(item) for every box stored in cell c,
+  // then the oversized ones through for_each_oversized.
+  struct Item {
+    std::uint32_t id;
+    Aabb box;
+    CellRange cells;
+  };
+  template <class F>
+  void for_each_in_cell(const Cell& c, F&& f) const {
+    hash_.for_each_in_cell(c, [&](std::uint32_t k, NoPayload) { f(items_[k]); });
+  }
+  template <class F>
+  void for_each_oversized(F&& f) const {
+    for (std::uint32_t k : oversized_) f(items_[k]);
+  }
+  const std::vector<Item>& items() const { return items_; }
+
+ private:
+  SpatialHash hash_;
+  std::vector<Item> items_;
+  std::vector<std::uint32_t> oversized_;
+};
+
+// The smallest prime >= n (n >= 2 gives n or more; 0 and 1 give 2).
+std::size_t next_prime(std::size_t n);
+
+}  // namespace odestudy
