@@ -9,6 +9,7 @@ const ProblemEntry& exponential_decay_entry();
 const ProblemEntry& rotating_field_entry();
 const ProblemEntry& damped_spring_entry();
 const ProblemEntry& cloth_entry();
+const ProblemEntry& softbody_entry();
 
 const std::vector<ProblemEntry>& problem_registry() {
   static const std::vector<ProblemEntry> entries = {
@@ -16,6 +17,7 @@ const std::vector<ProblemEntry>& problem_registry() {
       rotating_field_entry(),
       damped_spring_entry(),
       cloth_entry(),
+      softbody_entry(),
   };
   return entries;
 }

@@ -4,6 +4,8 @@
 
 #include <algorithm>
 
+#include "odestudy/problems/network/obstacle_parameters.hpp"
+
 namespace odestudy {
 
 namespace {
@@ -26,10 +28,10 @@ PinMode pin_mode(const std::string& name) {
 // The obstacle the parameters describe; rejected as a whole when it starts inside or against
 // the initial cloth, the square [0, size]^2 at z = 0.
 Obstacle make_obstacle(const Parameters& p, double size) {
-  const std::string& shape = p.choice("obstacle");
-  if (shape == "sphere") {
-    const Vec3 c(p.real("sphere_x"), p.real("sphere_y"), p.real("sphere_z"));
-    const double r = p.real("sphere_radius");
+  const Obstacle o = obstacle_of(p);
+  if (o.shape() == Obstacle::Shape::sphere) {
+    const Vec3& c = o.center();
+    const double r = o.radius();
     // The point of the square closest to the center.
     const Vec3 q(std::clamp(c.x(), 0.0, size), std::clamp(c.y(), 0.0, size), 0.0);
     if ((c - q).norm() <= r)
@@ -38,34 +40,26 @@ Obstacle make_obstacle(const Parameters& p, double size) {
           "intersects the initial cloth [0, {:g}]^2 x {{0}}; accepted: a sphere farther from "
           "the cloth than its radius",
           c.x(), c.y(), c.z(), r, size));
-    return Obstacle::sphere(c, r);
   }
-  if (shape == "plane") {
-    const Vec3 normal(p.real("plane_nx"), p.real("plane_ny"), p.real("plane_nz"));
-    if (normal.norm() == 0.0)
-      throw InvalidParameter(
-          "parameter plane_nx, plane_ny, plane_nz: the plane normal (0, 0, 0) is zero; "
-          "accepted: a nonzero vector");
-    const Obstacle plane = Obstacle::plane(normal, p.real("plane_offset"));
+  if (o.shape() == Obstacle::Shape::plane) {
     // The square is convex: it is on the free side when its four corners are.
     for (const Vec3& corner :
          {Vec3(0, 0, 0), Vec3(size, 0, 0), Vec3(0, size, 0), Vec3(size, size, 0)}) {
-      if (plane.normal().dot(corner) <= plane.offset())
+      if (o.normal().dot(corner) <= o.offset())
         throw InvalidParameter(fmt::format(
             "parameter obstacle: the plane n . x = {:g} with n = ({:g}, {:g}, {:g}) cuts or "
             "touches the initial cloth [0, {:g}]^2 x {{0}}; accepted: a plane with the whole "
             "cloth on the side n . x > offset",
-            plane.offset(), normal.x(), normal.y(), normal.z(), size));
+            o.offset(), p.real("plane_nx"), p.real("plane_ny"), p.real("plane_nz"), size));
     }
-    return plane;
   }
-  return Obstacle::none();
+  return o;
 }
 
 }  // namespace
 
 std::vector<ParameterSpec> cloth_parameters() {
-  return {
+  std::vector<ParameterSpec> specs = {
       ParameterSpec::integer("n", 10, 2, 1000, "particles per side of the square grid"),
       ParameterSpec::positive("size", 1.0, "edge length of the cloth [m]"),
       ParameterSpec::positive("mass", 1.0, "total mass, spread evenly over the particles [kg]"),
@@ -84,19 +78,10 @@ std::vector<ParameterSpec> cloth_parameters() {
                             "fixed particles: none, (0, n-1) and (n-1, n-1), or the row j = n-1"),
       ParameterSpec::non_negative("anchor_ks", 0.0,
                                   "stiffness of a spring from each particle to its rest position"),
-      ParameterSpec::choice("obstacle", {"none", "sphere", "plane"}, 0,
-                            "rigid obstacle with a penalty contact force"),
-      ParameterSpec::real("sphere_x", 0.5, -1e300, 1e300, false, "sphere center x [m]"),
-      ParameterSpec::real("sphere_y", 0.5, -1e300, 1e300, false, "sphere center y [m]"),
-      ParameterSpec::real("sphere_z", -0.5, -1e300, 1e300, false, "sphere center z [m]"),
-      ParameterSpec::positive("sphere_radius", 0.3, "sphere radius [m]"),
-      ParameterSpec::real("plane_nx", 0.0, -1e300, 1e300, false, "plane normal x"),
-      ParameterSpec::real("plane_ny", 0.0, -1e300, 1e300, false, "plane normal y"),
-      ParameterSpec::real("plane_nz", 1.0, -1e300, 1e300, false, "plane normal z"),
-      ParameterSpec::real("plane_offset", -0.5, -1e300, 1e300, false,
-                          "plane n . x = offset (n normalized); n . x > offset is free [m]"),
-      ParameterSpec::non_negative("k_contact", 1e4, "penalty stiffness of the obstacle [N/m]"),
   };
+  for (ParameterSpec& s : obstacle_parameters({Vec3(0.5, 0.5, -0.5), 0.3, -0.5}))
+    specs.push_back(s);
+  return specs;
 }
 
 NetworkDescription cloth_description(const Parameters& p) {
