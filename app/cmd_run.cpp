@@ -8,6 +8,7 @@
 #include "app/common.hpp"
 #include "odestudy/analysis/norms.hpp"
 #include "odestudy/analysis/run_summary.hpp"
+#include "odestudy/problems/softbody/softbody.hpp"
 
 namespace odestudy::app {
 
@@ -18,7 +19,8 @@ constexpr long kMaxSteps = 1'000'000'000;
 constexpr long kDefaultMaxSteps = 100'000'000;
 
 struct RunFlags {
-  std::string problem, integrator, dt, steps, t_end, rtol, atol, trajectory, every = "1", max_steps;
+  std::string problem, integrator, dt, steps, t_end, rtol, atol, trajectory, surface, every = "1",
+                                                                                      max_steps;
   std::vector<std::string> sets, opts;
   bool json = false;
 };
@@ -158,19 +160,46 @@ int run(const RunFlags& f) {
                          fmt::join(state_columns(*problem, problem->initial_state().size()), ","))
                   << (with_energy ? ",energy" : "") << "\n";
   }
+  // --surface: the embedded surface x_s = sum w_k x_k of a soft body, one row per frame of
+  // --trajectory (t, then x, y, z of every surface vertex in the surface's vertex order).
+  const auto* body = dynamic_cast<const SoftBody*>(problem.get());
+  std::unique_ptr<AtomicFile> surface_csv;
+  Vec surface;
+  if (!f.surface.empty()) {
+    if (body == nullptr)
+      throw UsageError(fmt::format(
+          "--surface: invalid for problem {}: only softbody has an embedded surface", f.problem));
+    surface_csv = std::make_unique<AtomicFile>("--surface", f.surface);
+    auto& out = surface_csv->stream();
+    out << 't';
+    for (Eigen::Index k = 0; k < body->surface_vertices(); ++k)
+      out << fmt::format(",x{0},y{0},z{0}", k);
+    out << '\n';
+    surface.resize(3 * body->surface_vertices());
+  }
   Observer write_row;
-  if (csv) {
+  if (csv || surface_csv) {
     write_row = [&](long k, double t, const Vec& y) {
       if (k % every != 0 && k != spec.steps) return;
-      auto& out = csv->stream();
-      out << t;
-      for (double v : y) out << ',' << v;
-      if (with_energy) out << ',' << *problem->energy(y);
-      out << '\n';
+      if (csv) {
+        auto& out = csv->stream();
+        out << t;
+        for (double v : y) out << ',' << v;
+        if (with_energy) out << ',' << *problem->energy(y);
+        out << '\n';
+      }
+      if (surface_csv) {
+        body->surface_positions(y, surface);
+        auto& out = surface_csv->stream();
+        out << t;
+        for (double v : surface) out << ',' << v;
+        out << '\n';
+      }
     };
   }
   RunSummary s = run_with_summary(*problem, *integrator, spec, write_row);
   if (csv) csv->commit();
+  if (surface_csv) surface_csv->commit();
 
   const RunResult& r = s.result;
   nlohmann::json j = {
@@ -278,7 +307,11 @@ Action add_run(CLI::App& app) {
   cmd->add_option("--trajectory", f->trajectory,
                   "Write t, the state (positions particle-major, then velocities) and the energy "
                   "(where defined) as CSV");
-  cmd->add_option("--every", f->every, "With --trajectory: write every K-th step (and the last)");
+  cmd->add_option("--surface", f->surface,
+                  "softbody: write t and the embedded surface's vertices (x0,y0,z0,x1,...) per "
+                  "frame as CSV, the frames of --trajectory");
+  cmd->add_option("--every", f->every,
+                  "With --trajectory or --surface: write every K-th step (and the last)");
   cmd->add_flag("--json", f->json, "Machine-readable output on stdout");
   return [f]() { return run(*f); };
 }
