@@ -214,7 +214,7 @@ StepLimit largest_stable_step(const Problem& p, const IntegratorEntry& method,
 // ---------------------------------------------------------------------------------------------
 // The report: rows of measured values beside theory, and region boundaries.
 
-enum class StabilityTest { linear, oscillator, decay, rotating, spring, cloth };
+enum class StabilityTest { linear, oscillator, decay, rotating, spring, cloth, softbody };
 std::string_view test_name(StabilityTest t);
 std::optional<StabilityTest> parse_test(std::string_view name);
 const std::vector<StabilityTest>& all_tests();

@@ -128,9 +128,10 @@ Action add_stability(CLI::App& app) {
   auto* cmd = app.add_subcommand("stability", "Measure stability limits beside theory");
   auto f = std::make_shared<StabilityFlags>();
   cmd->add_option("--integrator", f->integrators, "Integrator (repeatable; default: all)");
-  cmd->add_option("--test", f->tests,
-                  "linear, oscillator, decay, rotating, spring or cloth (repeatable; default: "
-                  "all)");
+  cmd->add_option(
+      "--test", f->tests,
+      "linear, oscillator, decay, rotating, spring, cloth or softbody (repeatable; default: "
+      "all)");
   cmd->add_flag("--quick", f->quick, "Coarser grids and shorter sweeps");
   cmd->add_flag("--json", f->json, "Machine-readable output on stdout");
   return [f]() { return stability(*f); };

@@ -21,6 +21,7 @@ const std::vector<Study>& studies() {
       {StabilityTest::rotating, "rotating", stability::rotating_rows},
       {StabilityTest::spring, "spring", stability::spring_rows},
       {StabilityTest::cloth, "cloth", stability::cloth_rows},
+      {StabilityTest::softbody, "softbody", stability::softbody_rows},
   };
   return table;
 }

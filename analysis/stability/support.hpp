@@ -71,5 +71,6 @@ std::vector<StabilityRow> decay_rows(const IntegratorEntry& method, const Stabil
 std::vector<StabilityRow> rotating_rows(const IntegratorEntry& method, const StabilityOptions& o);
 std::vector<StabilityRow> spring_rows(const IntegratorEntry& method, const StabilityOptions& o);
 std::vector<StabilityRow> cloth_rows(const IntegratorEntry& method, const StabilityOptions& o);
+std::vector<StabilityRow> softbody_rows(const IntegratorEntry& method, const StabilityOptions& o);
 
 }  // namespace odestudy::stability

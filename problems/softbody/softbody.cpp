@@ -189,7 +189,7 @@ const ProblemEntry& softbody_entry() {
       /*has_exact=*/false,
       /*has_energy=*/true,
       [](const Parameters& p) -> std::unique_ptr<Problem> { return std::make_unique<SoftBody>(p); },
-      /*audit_parameters=*/{"spacing=0.5"},
+      /*audit_parameters=*/{"spacing=0.7"},
       /*audit_t_end=*/0.05};
   return entry;
 }
