@@ -15,6 +15,7 @@
 #include "cli_run.hpp"
 #include "mechanical_checks.hpp"
 #include "mesh_fixtures.hpp"
+#include "odestudy/analysis/stability.hpp"
 #include "odestudy/integrators/registry.hpp"
 #include "odestudy/problems/softbody/softbody.hpp"
 
@@ -278,6 +279,28 @@ TEST(SoftBody, SurfaceFollowsAnAffineMap) {
     const double bound = std::abs(sum - 1.0) * b.norm() + 32.0 * kEps * size;
     EXPECT_LE((ys.segment<3>(3 * s) - (A * xs.segment<3>(3 * s) + b)).cwiseAbs().maxCoeff(), bound)
         << s;
+  }
+}
+
+// The soft body's step limits (analysis/stability/softbody.cpp, quick points): the bisected
+// h_max of the symplectic methods within 10% of 2 / omega_max from Spectra (the cloth's
+// criterion, tests/test_stability.cpp), h_max ~ E^(-1/2) within 0.05.
+TEST(SoftBody, StepLimitBesideTheSpectralPrediction) {
+  for (const char* name : {"symplectic-euler", "velocity-verlet"}) {
+    const auto rows =
+        stability_rows(StabilityTest::softbody, *find_integrator(name), StabilityOptions{true, {}});
+    int compared = 0;
+    for (const auto& r : rows) {
+      if (r.ratio) {
+        EXPECT_NEAR(*r.ratio, 1.0, 0.1) << name << " " << r.quantity;
+        ++compared;
+      }
+      if (r.quantity == "exponent of dt_max in E") {
+        ASSERT_TRUE(r.measured.has_value());
+        EXPECT_NEAR(*r.measured, -0.5, 0.05) << name;
+      }
+    }
+    EXPECT_GE(compared, 4) << name;
   }
 }
 
