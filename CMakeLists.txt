@@ -14,6 +14,12 @@ option(ODESTUDY_BUILD_BENCH "Build the Google Benchmark binaries" ON)
 option(ODESTUDY_WITH_ODEINT "Register the Boost.Odeint peer when Boost is found" ON)
 option(ODESTUDY_SANITIZE "Build everything with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(ODESTUDY_FUZZ "Build the libFuzzer target fuzz/ (clang only; implies the sanitizers)" OFF)
+# MPI: `mpirun -n K odestudy report|convergence|stability|energy` hands the jobs out across
+# ranks (app/jobs.hpp); on by default when an MPI (Open MPI: libopenmpi-dev) is found.
+# The C interface from C++ (MPI_CXX_SKIP_MPICXX: not the deprecated C++ bindings).
+set(MPI_CXX_SKIP_MPICXX ON)
+find_package(MPI QUIET COMPONENTS CXX)
+option(ODESTUDY_WITH_MPI "Run the command line's jobs across MPI ranks under mpirun" ${MPI_CXX_FOUND})
 include(cmake/sanitizers.cmake)
 
 include(GNUInstallDirs)

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "app/common.hpp"
+#include "app/jobs.hpp"
 
 namespace odestudy::app {
 
@@ -25,7 +26,8 @@ inline std::vector<const IntegratorEntry*> selected_integrators(
   return methods;
 }
 
-// "[k/n] what: detail", rewritten in place; silent when stderr is not a terminal.
+// "[k/n] what: detail", rewritten in place; silent when stderr is not a terminal, and inside a
+// job run by another process or thread (the job layer shows its own progress).
 class Progress {
  public:
   Progress() : enabled_(::isatty(STDERR_FILENO) != 0) {}
@@ -40,14 +42,14 @@ class Progress {
   void detail(const std::string& what) { show(head_ + ": " + what); }
   // Clears the line (the count restarts for the next series of steps).
   void done() {
-    if (enabled_ && shown_) std::fputs("\r\033[K", stderr);
+    if (enabled_ && shown_ && !in_job()) std::fputs("\r\033[K", stderr);
     shown_ = false;
     count_ = 0;
   }
 
  private:
   void show(const std::string& line) {
-    if (!enabled_) return;
+    if (!enabled_ || in_job()) return;
     std::fprintf(stderr, "\r\033[K%.*s", 150, line.c_str());
     std::fflush(stderr);
     shown_ = true;
