@@ -4,12 +4,58 @@
 #include <iostream>
 
 #include "app/common.hpp"
+#include "app/job_costs.hpp"
+#include "app/jobs.hpp"
+#include "app/wire.hpp"
 #include "odestudy/analysis/convergence.hpp"
 #include "odestudy/analysis/norms.hpp"
 
 namespace odestudy::app {
 
+template <>
+struct wire::Fields<EvalCounters> {
+  template <class Io>
+  static void apply(Io& io, EvalCounters& c) {
+    io(c.rhs, c.jacobian);
+  }
+};
+
+template <>
+struct wire::Fields<AuditReference> {
+  template <class Io>
+  static void apply(Io& io, AuditReference& a) {
+    Reference& r = a.ref;
+    io(a.t_end, a.times, r.times, r.states, r.source, r.rtol, r.floor, r.floor_method,
+       r.exact_error, r.cost);
+  }
+};
+
+template <>
+struct wire::Fields<ConvergencePoint> {
+  template <class Io>
+  static void apply(Io& io, ConvergencePoint& p) {
+    io(p.steps, p.dt, p.rtol, p.status, p.error_final, p.error_max, p.rhs_evals, p.used,
+       p.used_final, p.note);
+  }
+};
+
+template <>
+struct wire::Fields<ConvergenceRow> {
+  template <class Io>
+  static void apply(Io& io, ConvergenceRow& r) {
+    io(r.problem, r.integrator, r.status, r.reason, r.axis, r.expected_order, r.observed_order,
+       r.observed_order_max, r.verdict, r.reference, r.reference_floor, r.points);
+  }
+};
+
 namespace {
+
+// The static cost estimate of a job [s] (app/job_costs.hpp; method nullptr: the reference,
+// a tenth of a pair); each refinement fewer halves the steps.
+double convergence_cost(const Problem& p, const IntegratorEntry* m, const ConvergenceOptions& o) {
+  return problem_scale("convergence", p.name()) * (m != nullptr ? method_factor(*m) : 0.1) *
+         std::ldexp(1.0, o.refinements - ConvergenceOptions{}.refinements);
+}
 
 struct ConvergenceFlags {
   std::vector<std::string> problems, integrators, sets;
@@ -55,14 +101,9 @@ std::string order_text(const std::optional<double>& v) {
   return v ? fmt::format("{:.3f}", *v) : std::string("-");
 }
 
-int convergence(const ConvergenceFlags& f) {
+// The problems selected by --problem with the --set assignments that apply to each.
+std::vector<std::unique_ptr<Problem>> selected_problems(const ConvergenceFlags& f) {
   std::vector<std::string> problems = f.problems.empty() ? problem_names() : f.problems;
-  std::vector<const IntegratorEntry*> methods;
-  if (f.integrators.empty()) {
-    for (const auto& e : integrator_registry()) methods.push_back(&e);
-  } else {
-    for (const auto& name : f.integrators) methods.push_back(&integrator_from_flag(name));
-  }
   // --set applies to each selected problem that has the parameter; one no problem has is an error.
   std::vector<std::unique_ptr<Problem>> instances;
   for (const auto& name : problems) {
@@ -87,31 +128,14 @@ int convergence(const ConvergenceFlags& f) {
     if (!used)
       throw UsageError(fmt::format("--set: no selected problem has a parameter '{}'", key));
   }
-  std::unique_ptr<AtomicFile> csv;
-  if (!f.csv.empty()) csv = std::make_unique<AtomicFile>("--csv", f.csv);
+  return instances;
+}
 
-  ConvergenceOptions o;
-  if (f.quick) o.refinements = 8;
-  const double t_end =
-      f.t_end.empty() ? 0.0
-                      : parse_flag("--t-end", f.t_end, ParameterSpec::positive("t-end", 1, ""));
-  std::vector<ConvergenceRow> rows;
-  nlohmann::json references = nlohmann::json::array();
-  for (const auto& p : instances) {
-    o.t_end = t_end > 0.0 ? t_end : find_problem(p->name())->audit_t_end;
-    const AuditReference ref = audit_reference(*p, o);
-    references.push_back({{"problem", p->name()},
-                          {"source", ref.ref.source},
-                          {"rtol", ref.ref.rtol},
-                          {"floor", ref.ref.floor},
-                          {"floor_method", ref.ref.floor_method},
-                          {"t_end", ref.t_end},
-                          {"parameters", parameters_json(p->parameters())}});
-    for (const auto* m : methods) rows.push_back(audit_convergence(*p, *m, ref, o));
-  }
-
-  if (csv) {
-    auto& out = csv->stream();
+int print_convergence(const ConvergenceFlags& f, const ConvergenceOptions& o,
+                      const std::vector<ConvergenceRow>& rows, const nlohmann::json& references) {
+  if (!f.csv.empty()) {
+    AtomicFile csv("--csv", f.csv);
+    auto& out = csv.stream();
     out << "problem,integrator,status,axis,step_or_rtol,steps,error,error_max,rhs_evals,used,"
            "expected_order,observed_order\n";
     for (const auto& r : rows)
@@ -122,7 +146,7 @@ int convergence(const ConvergenceFlags& f) {
             << (pt.used ? 1 : 0) << ','
             << (r.expected_order ? std::to_string(*r.expected_order) : "") << ','
             << order_text(r.observed_order) << '\n';
-    csv->commit();
+    csv.commit();
   }
   if (f.json) {
     nlohmann::json out = {
@@ -175,6 +199,81 @@ int convergence(const ConvergenceFlags& f) {
   return 0;
 }
 
+// Per problem, one job for its reference and one per integrator that reads it.
+Plan convergence_plan(const ConvergenceFlags& f) {
+  struct State {
+    ConvergenceFlags flags;
+    std::vector<std::unique_ptr<Problem>> problems;
+    std::vector<const IntegratorEntry*> methods;
+    ConvergenceOptions options;
+    double t_end = 0.0;
+  };
+  auto st = std::make_shared<State>();
+  st->flags = f;
+  st->problems = selected_problems(f);
+  if (f.integrators.empty()) {
+    for (const auto& e : integrator_registry()) st->methods.push_back(&e);
+  } else {
+    for (const auto& name : f.integrators) st->methods.push_back(&integrator_from_flag(name));
+  }
+  if (f.quick) st->options.refinements = 8;
+  st->t_end = f.t_end.empty()
+                  ? 0.0
+                  : parse_flag("--t-end", f.t_end, ParameterSpec::positive("t-end", 1, ""));
+  auto options_for = [st](const Problem& p) {
+    ConvergenceOptions o = st->options;
+    o.t_end = st->t_end > 0.0 ? st->t_end : find_problem(p.name())->audit_t_end;
+    return o;
+  };
+  // Job k of a problem: 0 its reference, 1 + m the m-th integrator.
+  const std::size_t per_problem = 1 + st->methods.size();
+  Plan plan;
+  plan.what = "convergence";
+  for (std::size_t k = 0; k < st->problems.size(); ++k) {
+    const Problem& p = *st->problems[k];
+    const std::size_t ref = plan.jobs.size();
+    plan.jobs.push_back({fmt::format("convergence {} reference", p.name()),
+                         convergence_cost(p, nullptr, st->options),
+                         {}});
+    for (const IntegratorEntry* m : st->methods)
+      plan.jobs.push_back({fmt::format("convergence {} {}", p.name(), m->info.name),
+                           convergence_cost(p, m, st->options),
+                           {ref}});
+  }
+  plan.run = [st, per_problem, options_for](std::size_t i, const std::vector<const Bytes*>& needs) {
+    const Problem& p = *st->problems[i / per_problem];
+    const ConvergenceOptions o = options_for(p);
+    if (i % per_problem == 0) return wire::encode(audit_reference(p, o));
+    const auto ref = wire::decode<AuditReference>(*needs.front());
+    return wire::encode(audit_convergence(p, *st->methods[i % per_problem - 1], ref, o));
+  };
+  plan.prepare = [st] {
+    if (!st->flags.csv.empty()) AtomicFile probe("--csv", st->flags.csv);  // writable, or exit 2
+  };
+  plan.finish = [st, per_problem](std::vector<JobResult>& results, const RunInfo&) {
+    throw_on_failure(results);
+    std::vector<ConvergenceRow> rows;
+    nlohmann::json references = nlohmann::json::array();
+    for (std::size_t i = 0; i < results.size(); ++i) {
+      if (i % per_problem != 0) {
+        rows.push_back(wire::decode<ConvergenceRow>(results[i].bytes));
+        continue;
+      }
+      const Problem& p = *st->problems[i / per_problem];
+      const auto ref = wire::decode<AuditReference>(results[i].bytes);
+      references.push_back({{"problem", p.name()},
+                            {"source", ref.ref.source},
+                            {"rtol", ref.ref.rtol},
+                            {"floor", ref.ref.floor},
+                            {"floor_method", ref.ref.floor_method},
+                            {"t_end", ref.t_end},
+                            {"parameters", parameters_json(p.parameters())}});
+    }
+    return print_convergence(st->flags, st->options, rows, references);
+  };
+  return plan;
+}
+
 }  // namespace
 
 Action add_convergence(CLI::App& app) {
@@ -187,7 +286,7 @@ Action add_convergence(CLI::App& app) {
   cmd->add_option("--csv", f->csv, "Also write every point as CSV to this file");
   cmd->add_flag("--quick", f->quick, "Fewer refinements (8 instead of 11)");
   cmd->add_flag("--json", f->json, "Machine-readable output on stdout");
-  return [f]() { return convergence(*f); };
+  return planned_action(cmd, [f] { return convergence_plan(*f); });
 }
 
 }  // namespace odestudy::app

@@ -5,12 +5,54 @@
 #include <cmath>
 #include <iostream>
 
+#include "app/job_costs.hpp"
+#include "app/jobs.hpp"
 #include "app/sweep_support.hpp"
+#include "app/wire.hpp"
 #include "odestudy/analysis/energy.hpp"
 
 namespace odestudy::app {
 
+template <>
+struct wire::Fields<EnergyRow> {
+  template <class Io>
+  static void apply(Io& io, EnergyRow& r) {
+    io(r.problem, r.integrator, r.status, r.reason, r.dt, r.t_end, r.omega_h, r.steps,
+       r.max_relative_error, r.drift_rate, r.behaviour, r.damping_ratio, r.damping_ratio_theory,
+       r.frequency_ratio, r.frequency_ratio_theory, r.normalization, r.series);
+  }
+};
+
+template <>
+struct wire::Fields<EnergyOrder> {
+  template <class Io>
+  static void apply(Io& io, EnergyOrder& o) {
+    io(o.problem, o.integrator, o.observed, o.expected, o.dts, o.note);
+  }
+};
+
+template <>
+struct wire::Fields<ConstraintRow> {
+  template <class Io>
+  static void apply(Io& io, ConstraintRow& c) {
+    io(c.iterations, c.dt, c.t_end, c.status, c.max_violation, c.final_violation);
+  }
+};
+
+template <>
+struct wire::Fields<EnergyReport> {
+  template <class Io>
+  static void apply(Io& io, EnergyReport& r) {
+    io(r.rows, r.orders, r.constraints, r.constraints_note);
+  }
+};
+
 namespace {
+
+// The static cost estimate of a job [s] (app/job_costs.hpp); --quick runs a tenth as long.
+double energy_cost(const std::string& problem, const IntegratorEntry& m, bool quick) {
+  return problem_scale("energy", problem) * method_factor(m) * (quick ? 0.1 : 1.0);
+}
 
 constexpr long kMaxSteps = 1'000'000'000;
 
@@ -61,7 +103,8 @@ nlohmann::json row_json(const EnergyRow& r) {
       {"series", r.series}};
 }
 
-int energy(const EnergyFlags& f) {
+// The options, checked.
+EnergyOptions energy_options(const EnergyFlags& f) {
   EnergyOptions options;
   options.quick = f.quick;
   if (!f.dt.empty()) options.dt = parse_flag("--dt", f.dt, ParameterSpec::positive("dt", 1, ""));
@@ -73,14 +116,10 @@ int energy(const EnergyFlags& f) {
       throw UsageError(
           fmt::format("--dt: invalid value '{}' with --t-end {}: {}", f.dt, f.t_end, n.error));
   }
-  const std::vector<std::string> problems = energy_problems(f.problems);
-  const std::vector<const IntegratorEntry*> methods = selected_integrators(f.integrators);
-  Progress progress;
-  options.progress = [&](const std::string& what) { progress.detail(what); };
-  progress.step(1, "energy");
-  const EnergyReport report = energy_report(problems, methods, !f.integrators.empty(), options);
-  progress.done();
+  return options;
+}
 
+int print_energy(const EnergyFlags& f, const EnergyReport& report) {
   if (f.json) {
     nlohmann::json out = {
         {"rows", nlohmann::json::array()},
@@ -137,6 +176,55 @@ int energy(const EnergyFlags& f) {
   return 0;
 }
 
+// One job per (problem, integrator) pair: energy_report of that pair alone, whose rows, order
+// fit and (for verlet-constrained on the cloth) constraint rows are the pair's share of the
+// report of all pairs.
+Plan energy_plan(const EnergyFlags& f) {
+  struct State {
+    EnergyFlags flags;
+    std::vector<std::string> problems;
+    std::vector<const IntegratorEntry*> methods;
+    EnergyOptions options;
+    Progress progress;
+  };
+  auto st = std::make_shared<State>();
+  st->flags = f;
+  st->options = energy_options(f);
+  st->problems = energy_problems(f.problems);
+  st->methods = selected_integrators(f.integrators);
+  st->options.progress = [p = st.get()](const std::string& what) { p->progress.detail(what); };
+  st->progress.step(1, "energy");
+  Plan plan;
+  plan.what = "energy";
+  for (const std::string& problem : st->problems)
+    for (const IntegratorEntry* m : st->methods)
+      plan.jobs.push_back({fmt::format("energy {} {}", problem, m->info.name),
+                           energy_cost(problem, *m, f.quick),
+                           {}});
+  plan.run = [st](std::size_t i, const std::vector<const Bytes*>&) {
+    const std::size_t n = st->methods.size();
+    return wire::encode(energy_report({st->problems[i / n]}, {st->methods[i % n]},
+                                      !st->flags.integrators.empty(), st->options));
+  };
+  plan.finish = [st](std::vector<JobResult>& results, const RunInfo&) {
+    st->progress.done();
+    throw_on_failure(results);
+    // With no pair at all, the report of none says so.
+    EnergyReport all = results.empty() ? energy_report({}, {}, false, st->options) : EnergyReport{};
+    for (const JobResult& r : results) {
+      auto part = wire::decode<EnergyReport>(r.bytes);
+      for (auto& row : part.rows) all.rows.push_back(std::move(row));
+      for (auto& o : part.orders) all.orders.push_back(std::move(o));
+      for (auto& c : part.constraints) all.constraints.push_back(c);
+      // A pair's note is that of its constraint rows, or says that it has none.
+      if (!part.constraints.empty() || all.constraints.empty())
+        all.constraints_note = part.constraints_note;
+    }
+    return print_energy(st->flags, all);
+  };
+  return plan;
+}
+
 }  // namespace
 
 Action add_energy(CLI::App& app) {
@@ -151,7 +239,7 @@ Action add_energy(CLI::App& app) {
                   "End time of every run (default: 1e4 fastest periods, cloth: its t_end)");
   cmd->add_flag("--quick", f->quick, "Shorter runs");
   cmd->add_flag("--json", f->json, "Machine-readable output on stdout");
-  return [f]() { return energy(*f); };
+  return planned_action(cmd, [f] { return energy_plan(*f); });
 }
 
 }  // namespace odestudy::app

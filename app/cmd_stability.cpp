@@ -6,12 +6,29 @@
 #include <cmath>
 #include <iostream>
 
+#include "app/job_costs.hpp"
+#include "app/jobs.hpp"
 #include "app/sweep_support.hpp"
+#include "app/wire.hpp"
 #include "odestudy/analysis/stability.hpp"
 
 namespace odestudy::app {
 
+template <>
+struct wire::Fields<StabilityRow> {
+  template <class Io>
+  static void apply(Io& io, StabilityRow& r) {
+    io(r.test, r.integrator, r.quantity, r.measured, r.theory, r.unconditional,
+       r.theory_unconditional, r.ratio, r.parameters, r.note);
+  }
+};
+
 namespace {
+
+// The static cost estimate of a job [s] (app/job_costs.hpp); --quick about a quarter.
+double stability_cost(StabilityTest test, const IntegratorEntry& m, bool quick) {
+  return problem_scale("stability", test_name(test)) * method_factor(m) * (quick ? 0.25 : 1.0);
+}
 
 struct StabilityFlags {
   std::vector<std::string> integrators, tests;
@@ -56,35 +73,8 @@ std::vector<StabilityTest> selected_tests(const std::vector<std::string>& names)
   return tests;
 }
 
-int stability(const StabilityFlags& f) {
-  const std::vector<StabilityTest> tests = selected_tests(f.tests);
-  const std::vector<const IntegratorEntry*> methods = selected_integrators(f.integrators);
-  Progress progress;
-  StabilityOptions options;
-  options.quick = f.quick;
-  options.progress = [&](const std::string& what) { progress.detail(what); };
-
-  std::vector<StabilityRow> rows;
-  const std::size_t total = tests.size() * methods.size();
-  for (StabilityTest test : tests)
-    for (const IntegratorEntry* m : methods) {
-      progress.step(total, fmt::format("stability {} {}", test_name(test), m->info.name));
-      for (StabilityRow& r : stability_rows(test, *m, options)) rows.push_back(std::move(r));
-    }
-  progress.done();
-  nlohmann::json regions = nlohmann::json::array();
-  if (std::find(tests.begin(), tests.end(), StabilityTest::linear) != tests.end()) {
-    for (const IntegratorEntry* m : methods) {
-      progress.step(methods.size(), "stability region " + m->info.name);
-      const std::vector<Complex> boundary = stability_region(*m, options);
-      if (boundary.empty()) continue;
-      nlohmann::json points = nlohmann::json::array();
-      for (const Complex& z : boundary) points.push_back({z.real(), z.imag()});
-      regions.push_back({{"integrator", m->info.name}, {"boundary", points}});
-    }
-  }
-  progress.done();
-
+int print_stability(const StabilityFlags& f, const std::vector<StabilityRow>& rows,
+                    const nlohmann::json& regions) {
   if (f.json) {
     nlohmann::json out = {
         {"rows", nlohmann::json::array()},
@@ -122,6 +112,72 @@ int stability(const StabilityFlags& f) {
   return 0;
 }
 
+// One job per (test, integrator) pair, then one per integrator for its region boundary (with
+// the linear test).
+Plan stability_plan(const StabilityFlags& f) {
+  struct State {
+    StabilityFlags flags;
+    std::vector<StabilityTest> tests;
+    std::vector<const IntegratorEntry*> methods;
+    StabilityOptions options;
+    Progress progress;
+  };
+  auto st = std::make_shared<State>();
+  st->flags = f;
+  st->tests = selected_tests(f.tests);
+  st->methods = selected_integrators(f.integrators);
+  st->options.quick = f.quick;
+  st->options.progress = [p = st.get()](const std::string& what) { p->progress.detail(what); };
+  const std::size_t pairs = st->tests.size() * st->methods.size();
+  const bool regions =
+      std::find(st->tests.begin(), st->tests.end(), StabilityTest::linear) != st->tests.end();
+  Plan plan;
+  plan.what = "stability";
+  for (StabilityTest test : st->tests)
+    for (const IntegratorEntry* m : st->methods)
+      plan.jobs.push_back({fmt::format("stability {} {}", test_name(test), m->info.name),
+                           stability_cost(test, *m, f.quick),
+                           {}});
+  if (regions)
+    for (const IntegratorEntry* m : st->methods)
+      plan.jobs.push_back({fmt::format("stability region {}", m->info.name),
+                           stability_cost(StabilityTest::linear, *m, f.quick),
+                           {}});
+  plan.run = [st, pairs](std::size_t i, const std::vector<const Bytes*>&) {
+    const std::size_t n = st->methods.size();
+    if (i >= pairs) {
+      if (i == pairs) st->progress.done();  // the count restarts for the regions
+      const IntegratorEntry& m = *st->methods[i - pairs];
+      st->progress.step(n, "stability region " + m.info.name);
+      return wire::encode(stability_region(m, st->options));
+    }
+    const StabilityTest test = st->tests[i / n];
+    const IntegratorEntry& m = *st->methods[i % n];
+    st->progress.step(pairs, fmt::format("stability {} {}", test_name(test), m.info.name));
+    return wire::encode(stability_rows(test, m, st->options));
+  };
+  plan.finish = [st, pairs](std::vector<JobResult>& results, const RunInfo&) {
+    st->progress.done();
+    throw_on_failure(results);
+    std::vector<StabilityRow> rows;
+    nlohmann::json regions = nlohmann::json::array();
+    for (std::size_t i = 0; i < results.size(); ++i) {
+      if (i < pairs) {
+        for (StabilityRow& r : wire::decode<std::vector<StabilityRow>>(results[i].bytes))
+          rows.push_back(std::move(r));
+        continue;
+      }
+      const auto boundary = wire::decode<std::vector<Complex>>(results[i].bytes);
+      if (boundary.empty()) continue;
+      nlohmann::json points = nlohmann::json::array();
+      for (const Complex& z : boundary) points.push_back({z.real(), z.imag()});
+      regions.push_back({{"integrator", st->methods[i - pairs]->info.name}, {"boundary", points}});
+    }
+    return print_stability(st->flags, rows, regions);
+  };
+  return plan;
+}
+
 }  // namespace
 
 Action add_stability(CLI::App& app) {
@@ -133,7 +189,7 @@ Action add_stability(CLI::App& app) {
                   "all)");
   cmd->add_flag("--quick", f->quick, "Coarser grids and shorter sweeps");
   cmd->add_flag("--json", f->json, "Machine-readable output on stdout");
-  return [f]() { return stability(*f); };
+  return planned_action(cmd, [f] { return stability_plan(*f); });
 }
 
 }  // namespace odestudy::app
