@@ -18,39 +18,20 @@
 #include <thread>
 
 #include "cli_run.hpp"
+#include "report_dirs.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
+using odestudy::testing::slurp;
+using odestudy::testing::snapshot;
 using clock_type = std::chrono::steady_clock;
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), {}};
-}
-
-// Every entry under dir by relative path: a file's bytes, or "<dir>" for a directory.
-std::map<std::string, std::string> snapshot(const fs::path& dir) {
-  std::map<std::string, std::string> files;
-  for (const auto& e : fs::recursive_directory_iterator(dir))
-    files[fs::relative(e.path(), dir).string()] = e.is_directory() ? "<dir>" : slurp(e.path());
-  return files;
-}
-
-// The processes whose parent is pid, from /proc/*/stat.
+// The processes whose parent is pid.
 std::set<pid_t> children_of(pid_t pid) {
   std::set<pid_t> out;
-  for (const auto& e : fs::directory_iterator("/proc")) {
-    const std::string name = e.path().filename().string();
-    if (name.find_first_not_of("0123456789") != std::string::npos) continue;
-    const std::string stat = slurp(e.path() / "stat");
-    const auto close = stat.rfind(')');  // "pid (comm) state ppid ..."
-    if (close == std::string::npos) continue;
-    char state = 0;
-    long ppid = 0;
-    if (std::sscanf(stat.c_str() + close + 1, " %c %ld", &state, &ppid) == 2 && ppid == pid)
-      out.insert(static_cast<pid_t>(std::stol(name)));
-  }
+  for (const auto& [p, parent] : odestudy::testing::parents())
+    if (parent == pid) out.insert(p);
   return out;
 }
 
@@ -127,17 +108,8 @@ void expect_interrupted_cleanly(const fs::path& dir,
     EXPECT_TRUE(before.count(path)) << path << " was left behind";
 }
 
-// A copy of the committed report as the previous one.
 fs::path previous_report(const std::string& tag) {
-  const fs::path dir =
-      fs::temp_directory_path() / ("odestudy_interrupt_" + tag + "_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  const fs::path source = fs::path(ODESTUDY_SOURCE_DIR) / "reports";
-  fs::create_directories(dir);
-  for (const char* part :
-       {"README.md", "convergence.md", "stability.md", "energy.md", "cloth.md", "data", "figures"})
-    fs::copy(source / part, dir / part, fs::copy_options::recursive);
-  return dir;
+  return odestudy::testing::previous_report("odestudy_interrupt_" + tag);
 }
 
 TEST(ReportInterrupt, SigintStopsTheJobsAndKeepsThePreviousReport) {

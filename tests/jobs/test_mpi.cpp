@@ -1,0 +1,153 @@
+// The job layer under mpirun (ctest label mpi): on 2 ranks and on 3 (oversubscribed on this
+// 2-core machine) convergence, stability, energy and a part of the quick report give the
+// serial run's bytes; a rank killed while it runs a job ends the run with a line naming it and
+// the job, and leaves the previous report as it was; a job past --job-timeout ends the run; a
+// bad command line is reported once, by rank 0. mpirun runs as root here (CI) and as a user
+// elsewhere: mpirun_environment() allows both. No process outlives a test (processes.hpp).
+#include <gtest/gtest.h>
+
+#include "selections.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace odestudy::testing;
+
+struct Ranks {
+  int n;
+  bool oversubscribe;
+};
+const Ranks kRankCounts[] = {{2, false}, {3, true}};
+
+TEST(Mpi, ConvergenceGivesTheSerialBytes) {
+  const fs::path dir = scratch("mpi_convergence");
+  const Outcome serial = run_odestudy(kConvergence + " --csv " + (dir / "serial.csv").string());
+  ASSERT_EQ(serial.code, 0) << serial.err;
+  for (const Ranks& r : kRankCounts) {
+    const fs::path csv = dir / ("mpi" + std::to_string(r.n) + ".csv");
+    const Outcome o = mpirun(r.n, kConvergence + " --csv " + csv.string(), r.oversubscribe);
+    ASSERT_EQ(o.code, 0) << o.err;
+    EXPECT_TRUE(o.out == serial.out) << "-n " << r.n;
+    EXPECT_TRUE(slurp(csv) == slurp(dir / "serial.csv")) << "-n " << r.n;
+    EXPECT_EQ(o.leftovers, 0u);
+  }
+  fs::remove_all(dir);
+}
+
+TEST(Mpi, StabilityAndEnergyGiveTheSerialBytes) {
+  for (const std::string& command : {kStability, kEnergy}) {
+    const Outcome serial = run_odestudy(command);
+    ASSERT_EQ(serial.code, 0) << serial.err;
+    for (const Ranks& r : kRankCounts) {
+      const Outcome o = mpirun(r.n, command, r.oversubscribe);
+      ASSERT_EQ(o.code, 0) << o.err;
+      EXPECT_TRUE(o.out == serial.out) << command << " -n " << r.n;
+      EXPECT_EQ(o.leftovers, 0u);
+    }
+  }
+}
+
+TEST(Mpi, QuickReportGivesTheSerialData) {
+  const fs::path serial_dir = scratch("mpi_report_serial");
+  const Outcome serial = run_odestudy(kReport + " --out " + serial_dir.string());
+  ASSERT_EQ(serial.code, 0) << serial.out << serial.err;
+  const auto expected = data_files(serial_dir);
+  EXPECT_GE(expected.size(), 10u);
+  for (const Ranks& r : kRankCounts) {
+    const fs::path dir = scratch("mpi_report_" + std::to_string(r.n));
+    const Outcome o = mpirun(r.n, kReport + " --out " + dir.string(), r.oversubscribe);
+    ASSERT_EQ(o.code, 0) << o.out << o.err;
+    EXPECT_NE(o.out.find(std::to_string(r.n) + " MPI ranks"), std::string::npos) << o.out;
+    const auto files = data_files(dir);
+    EXPECT_EQ(files.size(), expected.size());
+    for (const auto& [name, bytes] : expected) {
+      const auto it = files.find(name);
+      EXPECT_TRUE(it != files.end() && it->second == bytes) << name << " differs, -n " << r.n;
+    }
+    EXPECT_EQ(o.leftovers, 0u);
+    fs::remove_all(dir);
+  }
+  fs::remove_all(serial_dir);
+}
+
+// Rank 1 is killed once it is computing (its processor time grows): mpirun stops the others,
+// rank 0 names the rank and its job, and the previous report is left byte for byte.
+TEST(Mpi, AKilledRankIsReportedAndThePreviousReportKept) {
+  const fs::path dir = previous_report("odestudy_jobs_mpi_killed");
+  const auto before = snapshot(dir);
+  pid_t victim = 0;
+  double cpu_at_start = -1.0;
+  const Outcome o = mpirun(2, "report --quick --part cloth --no-render --out " + dir.string(),
+                           false, [&](pid_t run) {
+                             if (victim == 0)
+                               for (pid_t p : descendants(run))
+                                 if (environment_of(p, "OMPI_COMM_WORLD_RANK") == "1") victim = p;
+                             if (victim == 0) return true;
+                             if (cpu_at_start < 0.0) cpu_at_start = cpu_seconds(victim);
+                             if (cpu_seconds(victim) < cpu_at_start + 0.5) return true;
+                             ::kill(victim, SIGKILL);
+                             return false;
+                           });
+  ASSERT_NE(victim, 0) << o.err;
+  EXPECT_NE(o.code, 0);
+  EXPECT_NE(o.err.find("rank 1 (pid " + std::to_string(victim)), std::string::npos) << o.err;
+  EXPECT_NE(o.err.find("ended while running job "), std::string::npos) << o.err;
+  EXPECT_NE(o.err.find("is unchanged"), std::string::npos) << o.err;
+  EXPECT_TRUE(snapshot(dir) == before) << "the previous report was changed";
+  EXPECT_LT(o.seconds, 60.0);
+  EXPECT_EQ(o.leftovers, 0u);
+  fs::remove_all(dir);
+}
+
+TEST(Mpi, AJobPastTheTimeoutEndsTheRun) {
+  // The pair takes about 10 s of processor time, its reference 0.05 s.
+  const Outcome o =
+      mpirun(2, "convergence --problem cloth --integrator implicit-euler --json --job-timeout 1");
+  EXPECT_NE(o.code, 0);
+  EXPECT_NE(o.err.find("has run job 2/2 (convergence cloth implicit-euler) for longer than "
+                       "--job-timeout 1 s"),
+            std::string::npos)
+      << o.err;
+  EXPECT_LT(o.seconds, 15.0);
+  EXPECT_TRUE(o.out.empty());
+  EXPECT_EQ(o.leftovers, 0u);
+}
+
+// A rank stopped (SIGSTOP) while it runs a job sends no heartbeat: after 60 s rank 0 ends the
+// run, naming it.
+TEST(Mpi, SlowAStoppedRankIsTakenAsHung) {
+  pid_t victim = 0;
+  const Outcome o =
+      mpirun(2,
+             "convergence --problem cloth --integrator implicit-euler --integrator "
+             "implicit-midpoint --json",
+             false, [&](pid_t run) {
+               for (pid_t p : descendants(run))
+                 if (environment_of(p, "OMPI_COMM_WORLD_RANK") == "1" && cpu_seconds(p) > 1.0) {
+                   victim = p;
+                   ::kill(p, SIGSTOP);
+                   return false;
+                 }
+               return true;
+             });
+  ASSERT_NE(victim, 0);
+  EXPECT_NE(o.code, 0);
+  EXPECT_NE(o.err.find("rank 1 (pid " + std::to_string(victim) + " on "), std::string::npos)
+      << o.err;
+  EXPECT_NE(o.err.find("has not answered for 60 s while running job "), std::string::npos) << o.err;
+  EXPECT_TRUE(o.out.empty());
+  EXPECT_EQ(o.leftovers, 0u);
+}
+
+TEST(Mpi, ABadCommandLineIsReportedOnceByRankZero) {
+  for (const char* flag : {"--jobs 0", "--jobs 2"}) {
+    const Outcome o = mpirun(2, kStability + " " + std::string(flag));
+    EXPECT_NE(o.code, 0);
+    const auto first = o.err.find("odestudy: error: --jobs: invalid value");
+    EXPECT_NE(first, std::string::npos) << o.err;
+    EXPECT_EQ(o.err.find("odestudy: error:", first + 1), std::string::npos) << o.err;
+    EXPECT_EQ(o.leftovers, 0u);
+  }
+}
+
+}  // namespace
