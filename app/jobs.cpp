@@ -6,6 +6,8 @@
 
 #include <fcntl.h>
 #include <fmt/format.h>
+#include <pthread.h>
+#include <sched.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -684,8 +686,18 @@ int run_program(const std::string& exe, const std::vector<std::string>& args,
   for (std::string& a : argv_text) argv.push_back(a.data());
   argv.push_back(nullptr);
   std::vector<char*> env = clean_environment();
+  // mpirun binds each rank to a core (Open MPI's default for up to 2 ranks) and a child inherits
+  // the binding: the renderer would then share rank 0's core while the other cores idle. The
+  // child starts free to run on every processor.
+  cpu_set_t bound, all;
+  const bool affinity = ::pthread_getaffinity_np(::pthread_self(), sizeof bound, &bound) == 0;
+  CPU_ZERO(&all);
+  for (long cpu = 0; cpu < ::sysconf(_SC_NPROCESSORS_CONF) && cpu < CPU_SETSIZE; ++cpu)
+    CPU_SET(static_cast<int>(cpu), &all);
+  if (affinity) ::pthread_setaffinity_np(::pthread_self(), sizeof all, &all);
   pid_t pid = 0;
   const int error = ::posix_spawn(&pid, exe.c_str(), &files, &attr, argv.data(), env.data());
+  if (affinity) ::pthread_setaffinity_np(::pthread_self(), sizeof bound, &bound);
   ::posix_spawn_file_actions_destroy(&files);
   ::posix_spawnattr_destroy(&attr);
   return error != 0 ? 127 : wait_child(pid);
