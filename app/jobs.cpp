@@ -30,7 +30,7 @@
 #include "app/cli.hpp"
 #include "app/common.hpp"
 #include "app/jobs_backend.hpp"
-#include "odestudy/problems/cloth/parallel.hpp"
+#include "odestudy/problems/network/parallel.hpp"
 
 extern char** environ;
 
@@ -261,7 +261,7 @@ struct Costs {
 
 Costs job_costs(const Plan& plan, const std::string& file) {
   Costs c;
-  for (const Job& j : plan.jobs) c.cost.push_back(j.cost);
+  for (const PlanJob& j : plan.jobs) c.cost.push_back(j.cost);
   c.source = "static estimates";
   if (file.empty() || !fs::exists(file)) return c;
   std::map<std::string, double> measured;
@@ -600,7 +600,7 @@ CombinedPlan combine(std::vector<Plan> parts) {
   CombinedPlan c;
   for (const Plan& p : parts) {
     c.first.push_back(c.plan.jobs.size());
-    for (Job j : p.jobs) {
+    for (PlanJob j : p.jobs) {
       for (std::size_t& need : j.needs) need += c.first.back();
       c.plan.jobs.push_back(std::move(j));
     }

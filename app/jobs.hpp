@@ -49,7 +49,7 @@ namespace odestudy::app {
 
 using Bytes = std::string;
 
-struct Job {
+struct PlanJob {
   std::string label;               // names the job in messages and in the timing file
   double cost = 1.0;               // static estimate of its time [s on one core]
   std::vector<std::size_t> needs;  // earlier jobs whose results it reads
@@ -79,8 +79,8 @@ struct Stop {
 };
 
 struct Plan {
-  std::vector<Job> jobs;
-  // Job i from the results of its needs (in the order of Job::needs). Throws on failure: the
+  std::vector<PlanJob> jobs;
+  // Job i from the results of its needs (in the order of PlanJob::needs). Throws on failure: the
   // job fails, the others go on.
   std::function<Bytes(std::size_t i, const std::vector<const Bytes*>& needs)> run;
   // On the root process, before the first job: checks that may refuse the command (an output

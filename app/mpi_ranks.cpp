@@ -92,7 +92,7 @@ std::string host_name() {
 // line) are refused before any job runs.
 std::uint64_t digest(const Plan& plan) {
   std::uint64_t h = 14695981039346656037ull;
-  for (const Job& j : plan.jobs)
+  for (const PlanJob& j : plan.jobs)
     for (char c : j.label + '\n') {
       h ^= static_cast<unsigned char>(c);
       h *= 1099511628211ull;

@@ -19,8 +19,9 @@ inline fs::path previous_report(const std::string& name) {
   fs::remove_all(dir);
   const fs::path source = fs::path(ODESTUDY_SOURCE_DIR) / "reports";
   fs::create_directories(dir);
-  for (const char* part :
-       {"README.md", "convergence.md", "stability.md", "energy.md", "cloth.md", "data", "figures"})
+  for (const char* part : {"README.md", "convergence.md", "stability.md", "energy.md", "cloth.md",
+                           "convergence.numbers.json", "stability.numbers.json",
+                           "energy.numbers.json", "cloth.numbers.json", "data", "figures"})
     fs::copy(source / part, dir / part, fs::copy_options::recursive);
   return dir;
 }

@@ -16,11 +16,14 @@
 #include <limits>
 #include <random>
 
+#include "mechanical_checks.hpp"
 #include "odestudy/problems/cloth/cloth.hpp"
 #include "odestudy/problems/registry.hpp"
 
 namespace odestudy {
 namespace {
+
+using namespace odestudy::testing;  // uniform, force, finite_difference_jacobian, max_abs
 
 constexpr double kEps = std::numeric_limits<double>::epsilon();
 
@@ -33,40 +36,9 @@ std::unique_ptr<Cloth> make_cloth(const std::vector<std::string>& assignments) {
   return std::make_unique<Cloth>(p);
 }
 
-Vec uniform(Eigen::Index size, double scale, std::mt19937& rng) {
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
-  Vec r(size);
-  for (Eigen::Index i = 0; i < size; ++i) r[i] = scale * u(rng);
-  return r;
-}
-
 // The rest grid moved by up to `amplitude` spacings in every coordinate.
 Vec deformed(const Cloth& c, double amplitude, std::mt19937& rng) {
   return c.rest_positions() + uniform(c.dofs(), amplitude * c.spacing(), rng);
-}
-
-Vec force(const Cloth& c, const Vec& x, const Vec& v) {
-  Vec f(c.dofs());
-  c.force(0.0, x, v, f);
-  return f;
-}
-
-// Central differences of the force, by columns: d f / d x (wrt_x) or d f / d v.
-Eigen::MatrixXd finite_difference_jacobian(const Cloth& c, const Vec& x, const Vec& v, bool wrt_x,
-                                           double step) {
-  const Eigen::Index n = c.dofs();
-  Eigen::MatrixXd J(n, n);
-  for (Eigen::Index k = 0; k < n; ++k) {
-    Vec xp = x, xm = x, vp = v, vm = v;
-    (wrt_x ? xp : vp)[k] += step;
-    (wrt_x ? xm : vm)[k] -= step;
-    J.col(k) = (force(c, xp, vp) - force(c, xm, vm)) / (2.0 * step);
-  }
-  return J;
-}
-
-double max_abs(const Eigen::MatrixXd& m) {
-  return m.cwiseAbs().maxCoeff();
 }
 
 // A small cloth with dampers, anchors and a sphere below it, deformed so that its four
@@ -102,9 +74,9 @@ TEST(ClothGrid, SpringsPositionsAndMassesFollowTheSpec) {
   EXPECT_DOUBLE_EQ(c->particle_mass(), 0.2);
   int counts[3] = {0, 0, 0};
   const double rest[3] = {s, std::sqrt(2.0) * s, 2.0 * s};
-  for (const ClothSpring& sp : c->springs()) {
-    ++counts[static_cast<int>(sp.type)];
-    EXPECT_NEAR(sp.spring.l0, rest[static_cast<int>(sp.type)], 1e-15);
+  for (const NetworkSpring& sp : c->springs()) {
+    ++counts[sp.group];
+    EXPECT_NEAR(sp.spring.l0, rest[sp.group], 1e-15);
   }
   EXPECT_EQ(counts[0], 2 * 5 * 4);  // structural 2 n (n-1)
   EXPECT_EQ(counts[1], 2 * 4 * 4);  // shear 2 (n-1)^2
@@ -234,7 +206,7 @@ TEST(ClothEnergy, InternalForcesSumToZero) {
   const Vec v = uniform(c->dofs(), 1.0, rng);
   const Vec f = force(*c, x, v);
   double contributions = 0.0;
-  for (const ClothSpring& s : c->springs())
+  for (const NetworkSpring& s : c->springs())
     contributions += spring_force(s.spring, x.segment<3>(3 * s.i), x.segment<3>(3 * s.j),
                                   v.segment<3>(3 * s.i), v.segment<3>(3 * s.j))
                          .cwiseAbs()
@@ -371,7 +343,7 @@ TEST(ClothParameters, BadValuesAreRejectedWithTheParameterNamed) {
       make_problem("cloth", {"obstacle=plane", "plane_nx=-1", "plane_nz=0", "plane_offset=-1.5"}));
 }
 
-TEST(ClothConstraints, MaxStretchProjectionLeavesAnUnstretchedClothAlone) {
+TEST(NetworkConstraints, MaxStretchProjectionLeavesAnUnstretchedClothAlone) {
   auto c = make_cloth({"n=5"});
   std::mt19937 rng(41);
   Vec x = deformed(*c, 0.02, rng);  // strains below 10 %
@@ -382,7 +354,7 @@ TEST(ClothConstraints, MaxStretchProjectionLeavesAnUnstretchedClothAlone) {
   EXPECT_EQ(x, before);
 }
 
-TEST(ClothConstraints, RigidLinkViolationShrinksWithSweepsAndPinsHold) {
+TEST(NetworkConstraints, RigidLinkViolationShrinksWithSweepsAndPinsHold) {
   auto c = make_cloth({"n=6", "pinned=edge"});
   std::mt19937 rng(43);
   const Vec start = deformed(*c, 0.2, rng);
@@ -400,9 +372,10 @@ TEST(ClothConstraints, RigidLinkViolationShrinksWithSweepsAndPinsHold) {
   EXPECT_LT(previous, 1e-3);
 }
 
-TEST(ClothConstraints, MaxStretchProjectionShortensOnlyOverstretchedLinks) {
+TEST(NetworkConstraints, MaxStretchProjectionShortensOnlyOverstretchedLinks) {
   auto c = make_cloth({"n=6", "pinned=corners"});
-  const ClothConstraints& constraints = dynamic_cast<const ClothConstraints&>(*c->constraints());
+  const NetworkConstraints& constraints =
+      dynamic_cast<const NetworkConstraints&>(*c->constraints());
   // Stretch the cloth 30 % along x only: the x links need shortening, the y links do not.
   Vec x = c->rest_positions();
   for (Eigen::Index p = 0; p < 36; ++p) x[3 * p] *= 1.3;
@@ -416,7 +389,7 @@ TEST(ClothConstraints, MaxStretchProjectionShortensOnlyOverstretchedLinks) {
   }
 }
 
-TEST(ClothConstraints, ObstacleProjectionPutsParticlesOnTheSurface) {
+TEST(NetworkConstraints, ObstacleProjectionPutsParticlesOnTheSurface) {
   ContactScene scene(47);
   ASSERT_EQ(scene.penetrating(), 4);
   Vec x = scene.x;

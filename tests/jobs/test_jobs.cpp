@@ -134,7 +134,7 @@ TEST(Jobs, AKilledJobIsAFailedPartAndItsDataIsKept) {
   std::string failed = o.out.substr(o.out.find("FAILED part ") + 12);
   failed = failed.substr(0, failed.find(' '));
   ASSERT_TRUE(failed == "stability" || failed == "cloth") << o.out;
-  const std::string kept = failed == "stability" ? "decay_" : "cloth_";
+  const std::string kept = failed == "stability" ? "stability_" : "cloth_";
   int compared = 0;
   for (const auto& [path, bytes] : before)
     if (path.rfind(kept, 0) == 0) {

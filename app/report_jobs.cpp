@@ -1,0 +1,221 @@
+#include "app/report_jobs.hpp"
+
+#include <fmt/format.h>
+
+#include <tuple>
+#include <utility>
+
+namespace odestudy::app {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+using Args = std::vector<std::string>;
+
+// Builds the list: every job is `odestudy ARGS` with its stdout in a data file, and its
+// other files (--trajectory, --csv) under `data`.
+class JobList {
+ public:
+  JobList(bool quick, fs::path data) : quick_(quick), data_(std::move(data)) {}
+
+  // A sweep printing JSON: `odestudy ARGS --json [--quick] > NAME.json`.
+  void sweep(const std::string& part, const std::string& name, Args args) {
+    args.push_back("--json");
+    if (quick_) args.push_back("--quick");
+    jobs_.push_back({part, name + ".json", std::move(args)});
+  }
+  // A sweep that also writes its points as CSV (`--csv NAME.csv`).
+  void sweep_with_csv(const std::string& part, const std::string& name, Args args) {
+    args.insert(args.end(), {"--csv", file(name + ".csv")});
+    sweep(part, name, std::move(args));
+  }
+  // One run with its trajectory and summary:
+  // `odestudy run ARGS --trajectory NAME.csv --json > NAME.json`.
+  void trajectory(const std::string& part, const std::string& name, Args args) {
+    args.insert(args.begin(), "run");
+    args.insert(args.end(), {"--trajectory", file(name + ".csv"), "--json"});
+    jobs_.push_back({part, name + ".json", std::move(args)});
+  }
+  // One run, its summary only: `odestudy run ARGS --json > NAME.json`.
+  void summary(const std::string& part, const std::string& name, Args args) {
+    args.insert(args.begin(), "run");
+    args.push_back("--json");
+    jobs_.push_back({part, name + ".json", std::move(args)});
+  }
+
+  bool quick() const { return quick_; }
+  std::vector<Job> take() { return std::move(jobs_); }
+
+ private:
+  std::string file(const std::string& name) const { return (data_ / name).string(); }
+  bool quick_;
+  fs::path data_;
+  std::vector<Job> jobs_;
+};
+
+Args join(Args a, const Args& b) {
+  a.insert(a.end(), b.begin(), b.end());
+  return a;
+}
+
+// The convergence page: the audit per problem (the appendix tables), the local error of one
+// step beside the global error, and Verlet with a naive start.
+void convergence_jobs(JobList& j) {
+  for (const char* p : {"exponential-decay", "rotating-field", "damped-spring", "cloth"})
+    j.sweep_with_csv("convergence", fmt::format("convergence_{}", p),
+                     {"convergence", "--problem", p});
+  j.sweep("convergence", "convergence_local",
+          {"convergence", "--problem", "rotating-field", "--local", "--integrator",
+           "explicit-euler", "--integrator", "midpoint", "--integrator", "rk4"});
+  j.sweep("convergence", "convergence_verlet-start",
+          {"convergence", "--problem", "damped-spring", "--integrator", "verlet", "--opt",
+           "start=euler"});
+}
+
+// The stability page: the bisections per test, and the runs its figures draw.
+void stability_jobs(JobList& j) {
+  for (const char* t : {"linear", "oscillator", "decay", "rotating", "spring", "cloth"})
+    j.sweep("stability", fmt::format("stability_{}", t), {"stability", "--test", t});
+  // The anchored, over-damped spring (kd = 10): explicit Euler smooth (h = 0.05), in the band
+  // between overshoot (h = 0.208) and explosion (h = 0.225), and past it; symplectic Euler below
+  // and above its limit (0.183) and Verlet past its own (0.098); the implicit methods past
+  // explicit Euler's explosion; a fine RK4 run as the reference.
+  const Args spring = {"--problem", "damped-spring", "--set", "anchored=true",
+                       "--set",     "spin=0",        "--set", "kd=10"};
+  for (const auto& [m, dt, t_end] : std::vector<std::tuple<std::string, std::string, std::string>>{
+           {"explicit-euler", "0.05", "6.6"},
+           {"explicit-euler", "0.22", "6.6"},
+           {"explicit-euler", "0.25", "6.5"},
+           {"symplectic-euler", "0.1", "6.5"},
+           {"symplectic-euler", "0.19", "6.65"},
+           {"verlet", "0.1", "6.5"},
+           {"implicit-euler-cg", "0.25", "6.5"},
+           {"baraff-witkin", "0.25", "6.5"},
+           {"implicit-euler", "0.25", "6.5"}})
+    j.trajectory("stability", fmt::format("stability_spring_{}_{}", m, dt),
+                 join(spring, {"--integrator", m, "--dt", dt, "--t-end", t_end}));
+  j.trajectory(
+      "stability", "stability_spring_reference",
+      join(spring, {"--integrator", "rk4", "--dt", "0.001", "--t-end", "6.6", "--every", "10"}));
+  // Exponential decay at the k of the bisection (k = 4): k h = 0.5 (smooth), 1.5 (oscillating),
+  // 2.5 (diverging), twelve steps each.
+  for (const auto& [dt, t_end] : std::vector<std::pair<std::string, std::string>>{
+           {"0.125", "1.5"}, {"0.375", "4.5"}, {"0.625", "7.5"}})
+    for (const char* m : {"explicit-euler", "implicit-euler"})
+      j.trajectory("stability", fmt::format("stability_decay_{}_{}", m, dt),
+                   {"--problem", "exponential-decay", "--set", "k=4", "--integrator", m, "--dt", dt,
+                    "--t-end", t_end});
+  // The rotating field's phase portrait: the lecture's methods, 200 steps of h = 0.1.
+  for (const char* m : {"explicit-euler", "midpoint", "rk4", "verlet", "implicit-euler"})
+    j.trajectory(
+        "stability", fmt::format("stability_rotating_{}", m),
+        {"--problem", "rotating-field", "--integrator", m, "--dt", "0.1", "--t-end", "20"});
+}
+
+// The energy page: the energy study per problem, an ensemble of initial states carried by the
+// oscillator (phase-space area), and the modified energy of the symplectic methods.
+void energy_jobs(JobList& j) {
+  for (const char* p : {"rotating-field", "damped-spring", "cloth"})
+    j.sweep("energy", fmt::format("energy_{}", p), {"energy", "--problem", p});
+  // The lecture's methods on the undamped spinning spring, omega h = 0.45, every tenth step to
+  // t = 1000 s (about 700 periods): the energy error from the first steps on, for log axes.
+  for (const char* m : {"explicit-euler", "midpoint", "rk4", "verlet", "implicit-euler"})
+    j.trajectory("energy", fmt::format("energy_spring_{}", m),
+                 {"--problem", "damped-spring", "--set", "kd=0", "--integrator", m, "--dt", "0.1",
+                  "--t-end", j.quick() ? "100" : "1000", "--every", "10"});
+  for (const char* m :
+       {"explicit-euler", "implicit-euler", "symplectic-euler", "implicit-midpoint"})
+    j.trajectory("energy", fmt::format("energy_blob_{}", m),
+                 {"--problem", "rotating-field", "--set", "points=32", "--set", "radius=0.25",
+                  "--integrator", m, "--dt", "0.1", "--t-end", "12.5", "--every", "5"});
+  for (const char* m : {"symplectic-euler", "velocity-verlet"})
+    j.trajectory(
+        "energy", fmt::format("energy_modified_{}", m),
+        {"--problem", "rotating-field", "--integrator", m, "--dt", "0.5", "--t-end", "50"});
+}
+
+// The cloth page: the explicit methods on the undamped cloth, the blow-up as it happens, large
+// implicit steps and their numerical damping, the falling cloth, constraint projection, and
+// the CG iterations of the implicit step.
+void cloth_jobs(JobList& j) {
+  // Every 50th step (10 ms), explicit Euler, which diverges within 0.1 s, every 5th.
+  const std::string undamped_end = j.quick() ? "0.5" : "1.5";
+  for (const char* m : {"explicit-euler", "midpoint", "heun", "symplectic-euler"})
+    j.trajectory(
+        "cloth", fmt::format("cloth_undamped_{}", m),
+        {"--problem", "cloth", "--set", "kd=0", "--integrator", m, "--dt", "0.0002", "--t-end",
+         undamped_end, "--every", std::string(m) == "explicit-euler" ? "5" : "50"});
+  // Symplectic Euler at 2.5 times its limit with the default dampers: every step to the end.
+  j.trajectory(
+      "cloth", "cloth_blowup",
+      {"--problem", "cloth", "--integrator", "symplectic-euler", "--dt", "0.002", "--t-end", "1"});
+  for (const auto& [m, dt, every] : std::vector<std::tuple<std::string, std::string, std::string>>{
+           {"symplectic-euler", "0.0005", "500"},
+           {"implicit-euler-cg", "0.01", "25"},
+           {"baraff-witkin", "0.01", "25"}})
+    j.trajectory(
+        "cloth", fmt::format("cloth_hang_{}", m),
+        {"--problem", "cloth", "--integrator", m, "--dt", dt, "--t-end", "1", "--every", every});
+  // Numerical damping: the undamped cloth, so that every loss of energy is the method's.
+  const std::string damping_end = j.quick() ? "0.5" : "2";
+  for (const auto& [m, dt, every] : std::vector<std::tuple<std::string, std::string, std::string>>{
+           {"symplectic-euler", "0.0005", "20"},
+           {"implicit-euler-cg", "0.001", "10"},
+           {"implicit-euler-cg", "0.01", "1"}})
+    j.trajectory("cloth", fmt::format("cloth_damping_{}_{}", m, dt),
+                 {"--problem", "cloth", "--set", "kd=0", "--integrator", m, "--dt", dt, "--t-end",
+                  damping_end, "--every", every});
+  for (const auto& [m, dt, every] : std::vector<std::tuple<std::string, std::string, std::string>>{
+           {"velocity-verlet", "0.0005", "500"},
+           {"verlet-constrained", "0.0005", "500"},
+           {"implicit-euler-cg", "0.002", "125"}})
+    j.trajectory("cloth", fmt::format("cloth_fall_{}", m),
+                 {"--problem", "cloth", "--set", "pinned=none", "--set", "obstacle=sphere",
+                  "--integrator", m, "--dt", dt, "--t-end", "1", "--every", every});
+  j.sweep("cloth", "cloth_constraints",
+          {"energy", "--problem", "cloth", "--integrator", "verlet-constrained"});
+  // CG iterations against h omega_max: h at the default stiffness, the stiffness at h = 0.01
+  // (all three ks scaled together, as the stability study does), and the notes' K without the
+  // definiteness fix.
+  const Args cg = {"--problem", "cloth", "--set", "kd=0", "--integrator", "implicit-euler-cg"};
+  for (const char* dt : {"0.002", "0.01", "0.05"})
+    j.summary("cloth", fmt::format("cloth_cg_h{}", dt), join(cg, {"--dt", dt, "--t-end", "0.4"}));
+  for (const auto& [ks, shear, bend] :
+       std::vector<std::tuple<std::string, std::string, std::string>>{{"1000", "100", "10"},
+                                                                      {"30000", "3000", "300"}})
+    j.summary("cloth", fmt::format("cloth_cg_ks{}", ks),
+              join(cg, {"--set", "ks_structural=" + ks, "--set", "ks_shear=" + shear, "--set",
+                        "ks_bend=" + bend, "--dt", "0.01", "--t-end", "0.4"}));
+  for (const char* dt : {"0.01", "0.05"})
+    j.summary("cloth", fmt::format("cloth_cg_indefinite_h{}", dt),
+              join(cg, {"--opt", "definite=false", "--dt", dt, "--t-end", "0.4"}));
+}
+
+}  // namespace
+
+std::vector<Job> report_jobs(bool quick, const fs::path& data) {
+  JobList j(quick, data);
+  convergence_jobs(j);
+  stability_jobs(j);
+  energy_jobs(j);
+  cloth_jobs(j);
+  return j.take();
+}
+
+std::string job_command(const Job& job) {
+  return fmt::format("odestudy {}{}", fmt::join(job.args, " "),
+                     job.output.empty() ? "" : " > " + job.output);
+}
+
+nlohmann::json jobs_manifest(bool quick) {
+  nlohmann::json list = nlohmann::json::array();
+  for (const Job& job : report_jobs(quick, fs::path()))
+    list.push_back({{"part", job.part},
+                    {"output", job.output},
+                    {"args", job.args},
+                    {"command", job_command(job)}});
+  return list;
+}
+
+}  // namespace odestudy::app

@@ -1,0 +1,319 @@
+#include "odestudy/integrators/linearized_implicit.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <array>
+
+#include "odestudy/problems/network/parallel.hpp"
+
+namespace odestudy {
+
+namespace cg_kernels {
+
+namespace {
+
+// Vectors shorter than this run on one thread: a parallel region costs more than the pass.
+constexpr Eigen::Index kParallelLength = 1 << 15;
+
+// Calls block(begin, length) for the kCgBlocks fixed blocks of [0, n) and returns the sum of
+// their results, added in block order.
+template <class Block>
+double blocked_sum(Eigen::Index n, const Block& block) {
+  std::array<double, kCgBlocks> sums{};
+  const Eigen::Index size = (n + kCgBlocks - 1) / kCgBlocks;
+  const int threads = n >= kParallelLength ? kernel_threads() : 1;
+#ifdef _OPENMP
+#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1)
+#else
+  (void)threads;
+#endif
+  for (Eigen::Index b = 0; b < kCgBlocks; ++b) {
+    const Eigen::Index begin = std::min(n, b * size);
+    sums[static_cast<std::size_t>(b)] = block(begin, std::min(n, begin + size) - begin);
+  }
+  double total = 0.0;
+  for (double s : sums) total += s;
+  return total;
+}
+
+}  // namespace
+
+double dot(CRef a, CRef b) {
+  return blocked_sum(a.size(), [&](Eigen::Index i, Eigen::Index m) {
+    return a.segment(i, m).dot(b.segment(i, m));
+  });
+}
+
+double update_solution(double alpha, CRef p, CRef Ap, VRef x, VRef r) {
+  return blocked_sum(p.size(), [&](Eigen::Index i, Eigen::Index m) {
+    x.segment(i, m) += alpha * p.segment(i, m);
+    r.segment(i, m) -= alpha * Ap.segment(i, m);
+    return r.segment(i, m).squaredNorm();
+  });
+}
+
+double precondition(CRef d, CRef r, VRef z) {
+  return blocked_sum(r.size(), [&](Eigen::Index i, Eigen::Index m) {
+    z.segment(i, m) = d.segment(i, m).cwiseProduct(r.segment(i, m));
+    return r.segment(i, m).dot(z.segment(i, m));
+  });
+}
+
+void update_direction(double beta, CRef z, VRef p) {
+  blocked_sum(p.size(), [&](Eigen::Index i, Eigen::Index m) {
+    p.segment(i, m) = z.segment(i, m) + beta * p.segment(i, m);
+    return 0.0;
+  });
+}
+
+}  // namespace cg_kernels
+
+namespace {
+
+std::vector<int> copy_indices(const int* begin, Eigen::Index count) {
+  return std::vector<int>(begin, begin + count);
+}
+
+bool same_indices(const SpMat& m, const std::vector<int>& outer, const std::vector<int>& inner) {
+  return m.isCompressed() && static_cast<std::size_t>(m.outerSize() + 1) == outer.size() &&
+         static_cast<std::size_t>(m.nonZeros()) == inner.size() &&
+         std::equal(outer.begin(), outer.end(), m.outerIndexPtr()) &&
+         std::equal(inner.begin(), inner.end(), m.innerIndexPtr());
+}
+
+// The value offset of entry (row, col) in the compressed column-major matrix m.
+int offset_of(const SpMat& m, Eigen::Index row, Eigen::Index col) {
+  const int* inner = m.innerIndexPtr();
+  const int* begin = inner + m.outerIndexPtr()[col];
+  const int* end = inner + m.outerIndexPtr()[col + 1];
+  return static_cast<int>(std::lower_bound(begin, end, static_cast<int>(row)) - inner);
+}
+
+// For every stored entry of `from`, its value offset in `to` (whose pattern contains it).
+std::vector<int> offsets_in(const SpMat& from, const SpMat& to) {
+  std::vector<int> map;
+  map.reserve(static_cast<std::size_t>(from.nonZeros()));
+  for (Eigen::Index col = 0; col < from.outerSize(); ++col)
+    for (SpMat::InnerIterator it(from, col); it; ++it)
+      map.push_back(offset_of(to, it.row(), it.col()));
+  return map;
+}
+
+}  // namespace
+
+std::vector<ParameterSpec> linear_solve_option_specs() {
+  return {
+      ParameterSpec::flag("definite", true,
+                          "K with compressed springs' transverse term dropped (M - h^2 K SPD); "
+                          "false: the notes' K, which may make the system indefinite"),
+      ParameterSpec::positive("cg_tol", 1e-8, "CG stopping tolerance on |r| / |b|"),
+      ParameterSpec::integer("cg_max_iter", 1000, 1, 1000000000, "CG iteration cap per step"),
+      ParameterSpec::flag("matrix_free", false,
+                          "products K p without assembling K (Jacobi then uses diag(M))"),
+      ParameterSpec::choice("preconditioner", {"jacobi", "none"}, 0, "CG preconditioner"),
+  };
+}
+
+LinearSolveOptions linear_solve_options(const Parameters& options) {
+  LinearSolveOptions o;
+  o.definite = options.flag("definite");
+  o.tol = options.real("cg_tol");
+  o.max_iterations = options.integer("cg_max_iter");
+  o.matrix_free = options.flag("matrix_free");
+  o.jacobi = options.choice("preconditioner") == "jacobi";
+  return o;
+}
+
+LinearizedImplicitEuler::LinearizedImplicitEuler(const MethodInfo& info, bool implicit_damping,
+                                                 LinearSolveOptions options)
+    : info_(info),
+      implicit_damping_(implicit_damping),
+      options_(options),
+      kind_(options.definite ? Stiffness::spring_definite : Stiffness::spring) {}
+
+std::optional<std::string> LinearizedImplicitEuler::not_applicable(const Problem& p) const {
+  if (auto reason = requires_mechanical(p, info_.name)) return reason;
+  if (!p.mechanical()->has_force_jacobians())
+    return fmt::format("{} solves with the stiffness matrix K = df/dx; {} provides none",
+                       info_.name, p.name());
+  return std::nullopt;
+}
+
+void LinearizedImplicitEuler::init(const Problem& p, double t0, const Vec& y0) {
+  system_ = p.mechanical();
+  const MechanicalSystem& m = *system_;
+  const Eigen::Index n = m.dofs();
+  damping_ = implicit_damping_ && m.velocity_dependent();
+  for (Vec* v : {&x_, &v_, &f_, &kv_, &b_, &dv_, &q_, &kq_, &dq_}) v->resize(n);
+  cg_.resize(n);
+  const Vec& w = m.inverse_mass();
+  free_ = (w.array() > 0.0).cast<double>().matrix();
+  mass_ = (w.array() > 0.0).select(w.array().inverse(), 0.0).matrix();
+  inverse_diagonal_ = Vec::Ones(n);
+  // Matrix-free Jacobi: diag(M), as diag(K) is not known without assembly.
+  if (options_.matrix_free && options_.jacobi) inverse_diagonal_ = (w.array() > 0.0).select(w, 1.0);
+
+  m.split(y0, x_, v_);
+  // One Jacobian evaluation learns the patterns that step() refills.
+  if (!options_.matrix_free) {
+    m.force_jacobians(t0, x_, v_, &K_, damping_ ? &D_ : nullptr, kind_);
+    build_system_pattern();
+  } else if (damping_) {
+    m.force_jacobians(t0, x_, v_, nullptr, &D_, kind_);
+  }
+}
+
+void LinearizedImplicitEuler::build_system_pattern() {
+  const Eigen::Index n = K_.rows();
+  K_.makeCompressed();
+  std::vector<Eigen::Triplet<double>> entries;
+  for (Eigen::Index i = 0; i < n; ++i) entries.emplace_back(i, i, 1.0);
+  auto add_pattern = [&](SpMat& m) {
+    m.makeCompressed();
+    for (Eigen::Index col = 0; col < m.outerSize(); ++col)
+      for (SpMat::InnerIterator it(m, col); it; ++it) entries.emplace_back(it.row(), it.col(), 1.0);
+  };
+  add_pattern(K_);
+  if (damping_) add_pattern(D_);
+  A_.resize(n, n);
+  A_.setFromTriplets(entries.begin(), entries.end());
+  A_.makeCompressed();
+
+  k_to_a_ = offsets_in(K_, A_);
+  d_to_a_ = damping_ ? offsets_in(D_, A_) : std::vector<int>{};
+  diagonal_.clear();
+  for (Eigen::Index i = 0; i < n; ++i) diagonal_.push_back(offset_of(A_, i, i));
+  fixed_entries_.clear();
+  for (Eigen::Index col = 0; col < n; ++col)
+    for (SpMat::InnerIterator it(A_, col); it; ++it)
+      if (it.row() != it.col() && (free_[it.row()] == 0.0 || free_[it.col()] == 0.0))
+        fixed_entries_.push_back(static_cast<int>(&it.valueRef() - A_.valuePtr()));
+
+  k_outer_ = copy_indices(K_.outerIndexPtr(), K_.outerSize() + 1);
+  k_inner_ = copy_indices(K_.innerIndexPtr(), K_.nonZeros());
+  if (damping_) {
+    d_outer_ = copy_indices(D_.outerIndexPtr(), D_.outerSize() + 1);
+    d_inner_ = copy_indices(D_.innerIndexPtr(), D_.nonZeros());
+  }
+}
+
+bool LinearizedImplicitEuler::jacobian_patterns_unchanged() const {
+  return same_indices(K_, k_outer_, k_inner_) &&
+         (!damping_ || same_indices(D_, d_outer_, d_inner_));
+}
+
+void LinearizedImplicitEuler::fill_system(double h) {
+  double* a = A_.valuePtr();
+  std::fill(a, a + A_.nonZeros(), 0.0);
+  // A = M - h D - h^2 K
+  const double* k = K_.valuePtr();
+  for (std::size_t e = 0; e < k_to_a_.size(); ++e) a[k_to_a_[e]] -= h * h * k[e];
+  if (damping_) {
+    const double* d = D_.valuePtr();
+    for (std::size_t e = 0; e < d_to_a_.size(); ++e) a[d_to_a_[e]] -= h * d[e];
+  }
+  for (std::size_t i = 0; i < diagonal_.size(); ++i) {
+    // Fixed DOFs: identity row and column.
+    if (free_[static_cast<Eigen::Index>(i)] == 0.0) {
+      a[diagonal_[i]] = 1.0;
+    } else {
+      a[diagonal_[i]] += mass_[static_cast<Eigen::Index>(i)];
+    }
+  }
+  for (int e : fixed_entries_) a[e] = 0.0;
+}
+
+void LinearizedImplicitEuler::apply_matrix_free(double h, CRef p, VRef out) {
+  // q = S p (S zeroes the fixed DOFs); out = S (M q - h D q - h^2 K q) + (I - S) p
+  q_ = free_.cwiseProduct(p);
+  system_->apply_stiffness(t_, x_, v_, kind_, q_, kq_);
+  out = mass_.cwiseProduct(q_) - h * h * kq_;
+  if (damping_) {
+    symmetric_product(D_, q_, dq_);
+    out -= h * dq_;
+  }
+  out = (free_.array() > 0.0).select(out, p);
+}
+
+bool LinearizedImplicitEuler::prepare_preconditioner(StepStats& stats) {
+  if (options_.matrix_free) return true;  // set once in init()
+  const double* a = A_.valuePtr();
+  for (std::size_t i = 0; i < diagonal_.size(); ++i) {
+    const double aii = a[diagonal_[i]];
+    if (!(aii > 0.0)) {
+      stats.message = fmt::format(
+          "{}: the system matrix is not positive definite (diagonal entry {} is {:.3g}); use "
+          "definite=true or a smaller h",
+          info_.name, i, aii);
+      return false;
+    }
+    if (options_.jacobi) inverse_diagonal_[static_cast<Eigen::Index>(i)] = 1.0 / aii;
+  }
+  return true;
+}
+
+StepStatus LinearizedImplicitEuler::step(const Problem& p, double t, double h, Vec& y,
+                                         StepStats& stats) {
+  const MechanicalSystem& m = *p.mechanical();
+  system_ = &m;
+  t_ = t;
+  m.split(y, x_, v_);
+  m.force(t, x_, v_, f_);
+  if (!options_.matrix_free) {
+    m.force_jacobians(t, x_, v_, &K_, damping_ ? &D_ : nullptr, kind_);
+    // A problem that rebuilt its matrices with another pattern gets new maps (this allocates;
+    // problems that refill in place, like the spring network, never take this branch).
+    if (!jacobian_patterns_unchanged()) build_system_pattern();
+    fill_system(h);
+    symmetric_product(K_, v_, kv_);
+  } else {
+    if (damping_) m.force_jacobians(t, x_, v_, nullptr, &D_, kind_);
+    m.apply_stiffness(t, x_, v_, kind_, v_, kv_);
+  }
+  // b = h (f + h K v), zero on the fixed DOFs
+  b_ = h * free_.cwiseProduct(f_ + h * kv_);
+  if (!b_.allFinite()) {
+    stats.message = fmt::format("{}: non-finite force at t = {:g}", info_.name, t);
+    return StepStatus::diverged;
+  }
+  if (!prepare_preconditioner(stats)) return StepStatus::linear_solve_failed;
+
+  CgResult cg;
+  if (options_.matrix_free) {
+    cg = preconditioned_cg([&](CRef q, VRef out) { apply_matrix_free(h, q, out); },
+                           inverse_diagonal_, b_, dv_, options_.tol, options_.max_iterations, cg_);
+  } else {
+    cg = preconditioned_cg([&](CRef q, VRef out) { symmetric_product(A_, q, out); },
+                           inverse_diagonal_, b_, dv_, options_.tol, options_.max_iterations, cg_);
+  }
+  ++stats.linear_solves;
+  stats.linear_iterations += cg.iterations;
+  stats.last_residual = cg.relative_residual;
+  switch (cg.outcome) {
+    case CgResult::Outcome::converged:
+      break;
+    case CgResult::Outcome::max_iterations:
+      stats.message = fmt::format(
+          "{}: CG did not converge in {} iterations (relative residual {:.3g} > cg_tol {:.3g})",
+          info_.name, cg.iterations, cg.relative_residual, options_.tol);
+      return StepStatus::linear_solve_failed;
+    case CgResult::Outcome::not_positive_definite:
+      stats.message = fmt::format(
+          "{}: CG found p^T A p = {:.3g} <= 0 at iteration {}: the system matrix is not "
+          "positive definite; use definite=true or a smaller h",
+          info_.name, cg.curvature, cg.iterations);
+      return StepStatus::linear_solve_failed;
+  }
+  // v+ = v + dv, x+ = x + h v+
+  v_ += dv_;
+  x_ += h * v_;
+  if (!x_.allFinite() || !v_.allFinite()) {
+    stats.message = fmt::format("{}: non-finite state at t = {:g}", info_.name, t + h);
+    return StepStatus::diverged;
+  }
+  m.join(x_, v_, y);
+  return StepStatus::ok;
+}
+
+}  // namespace odestudy

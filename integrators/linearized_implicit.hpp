@@ -1,0 +1,188 @@
+// The linearized implicit velocity step shared by implicit-euler-cg and baraff-witkin, and the
+// preconditioned conjugate-gradient solver both use.
+//
+// Both methods take one Newton step of implicit Euler in the velocity change dv = v+ - v:
+//
+//   (M - c h D - h^2 K) dv = h (f(x, v) + h K v),   v+ = v + dv,   x+ = x + h v+
+//
+// with c = 0 (the notes' "Implizite Integration": damping explicit; the notes' form
+// (M - h^2 K) v+ = M v + h f is the same equation for v+ = v + dv) or c = 1 (Baraff & Witkin
+// 1998: damping implicit too). K is the notes' symmetric stiffness, Stiffness::spring_definite
+// (option definite=true: -K positive semi-definite, so A = M - c h D - h^2 K is symmetric
+// positive definite, since -D is too) or Stiffness::spring (definite=false: A may be
+// indefinite for compressed springs). Multiplying the equation of motion by M is what makes A
+// symmetric, so CG applies; the exact K with its non-symmetric damper terms is never used.
+//
+// Fixed (pinned) DOFs, inverse mass 0, are taken out of the system: their rows and columns of
+// A become those of the identity and their right-hand side 0, so dv = 0 there and the free
+// block is exactly the system of the free DOFs (the filter of Baraff & Witkin, section 5,
+// applied to the matrix once per step instead of to every CG vector).
+//
+// The solver is preconditioned CG as in Eigen's conjugate_gradient (the same recurrences and
+// stopping rule |r| < cg_tol |b|, Jacobi preconditioner), written out here for two reasons:
+// Eigen's allocates four vectors per solve (step() allocates nothing), and it keeps iterating
+// when it meets p^T A p <= 0, whereas this one stops and reports that A is not positive
+// definite. The solve starts from dv = 0. Assembled, A is refilled in place every step into a
+// pattern built in init() (the union of K's, D's and the diagonal); matrix-free, K p comes
+// from MechanicalSystem::apply_stiffness, D is assembled (when c = 1 and the force is velocity
+// dependent) and the Jacobi preconditioner is the diagonal of M, since diag(K) is not known
+// without assembly.
+//
+// References: lecture "Feder-Masse-Systeme" (implicit Euler, stiffness matrix); D. Baraff and
+// A. Witkin, "Large steps in cloth simulation", SIGGRAPH 1998; Y. Saad, "Iterative Methods for
+// Sparse Linear Systems", 2nd ed., algorithm 9.1 (preconditioned CG).
+#pragma once
+
+#include <cmath>
+#include <vector>
+
+#include "odestudy/integrators/integrator.hpp"
+
+namespace odestudy {
+
+// out = A q for a symmetric A stored column-major (A, K and D of these methods), computed as
+// A^T q: every entry of out is one column's dot product with q, a gather, so Eigen splits the
+// rows between the kernel_threads() (problems/network/parallel.hpp) with no write conflict and a
+// fixed summation order (the same result on any number of threads), where the column-major A q
+// would scatter.
+inline void symmetric_product(const SpMat& A, CRef q, VRef out) {
+  out.noalias() = A.transpose() * q;
+}
+
+// The vector operations of one CG iteration, fused so that each pass reads its vectors once,
+// and run on kernel_threads() for long vectors. Every reduction sums kCgBlocks fixed blocks
+// and then adds the block sums in order, so the result is bitwise the same on any number of
+// threads (and the same whether or not the loop is parallel).
+namespace cg_kernels {
+inline constexpr Eigen::Index kCgBlocks = 64;
+double dot(CRef a, CRef b);
+// x += alpha p and r -= alpha Ap; returns |r|^2.
+double update_solution(double alpha, CRef p, CRef Ap, VRef x, VRef r);
+// z = d .* r; returns r . z.
+double precondition(CRef d, CRef r, VRef z);
+// p = z + beta p.
+void update_direction(double beta, CRef z, VRef p);
+}  // namespace cg_kernels
+
+// Scratch vectors of preconditioned_cg, sized once.
+struct CgWorkspace {
+  Vec r, z, p, Ap;
+  void resize(Eigen::Index n) {
+    r.resize(n);
+    z.resize(n);
+    p.resize(n);
+    Ap.resize(n);
+  }
+};
+
+struct CgResult {
+  enum class Outcome { converged, max_iterations, not_positive_definite };
+  Outcome outcome = Outcome::converged;
+  long iterations = 0;             // products with A
+  double relative_residual = 1.0;  // |r| / |b| of the recursive residual
+  double curvature = 0.0;          // p^T A p, when it was found <= 0
+};
+
+// Solves A x = b for symmetric positive definite A, given as apply_A(p, out): out = A p, from
+// x = 0, with the preconditioner P^-1 = diag(inverse_diagonal). Stops when |r| < tol |b|,
+// after max_iterations products, or at the first p^T A p <= 0 (A not positive definite).
+template <class ApplyA>
+CgResult preconditioned_cg(const ApplyA& apply_A, CRef inverse_diagonal, CRef b, VRef x, double tol,
+                           long max_iterations, CgWorkspace& w) {
+  CgResult result;
+  x.setZero();
+  const double b_norm2 = b.squaredNorm();
+  if (b_norm2 == 0.0) {
+    result.relative_residual = 0.0;
+    return result;
+  }
+  // Iterate on the system scaled to |b| = 1 (CG is linear in b): a state that has decayed to
+  // 1e-156 must not underflow p^T A p to zero and look indefinite.
+  const double b_norm = std::sqrt(b_norm2);
+  const double threshold = tol * tol;
+  w.r = b / b_norm;                                                  // r = b - A x, x = 0
+  double rz = cg_kernels::precondition(inverse_diagonal, w.r, w.z);  // z = P^-1 r
+  w.p = w.z;                                                         // first search direction
+  auto finish = [&](CgResult::Outcome outcome) {
+    x *= b_norm;
+    result.outcome = outcome;
+    return result;
+  };
+  while (result.iterations < max_iterations) {
+    apply_A(w.p, w.Ap);  // Ap = A p, the bottleneck
+    ++result.iterations;
+    const double pAp = cg_kernels::dot(w.p, w.Ap);
+    if (!(pAp > 0.0)) {  // A p has no positive curvature along p
+      result.curvature = pAp;
+      return finish(CgResult::Outcome::not_positive_definite);
+    }
+    const double alpha = rz / pAp;  // step length along p
+    const double r_norm2 = cg_kernels::update_solution(alpha, w.p, w.Ap, x, w.r);
+    result.relative_residual = std::sqrt(r_norm2);
+    if (r_norm2 < threshold) return finish(CgResult::Outcome::converged);
+    const double rz_new = cg_kernels::precondition(inverse_diagonal, w.r, w.z);
+    cg_kernels::update_direction(rz_new / rz, w.z, w.p);  // beta = r+.z+ / r.z
+    rz = rz_new;
+  }
+  return finish(CgResult::Outcome::max_iterations);
+}
+
+struct LinearSolveOptions {
+  bool definite = true;  // K = spring_definite (else spring)
+  double tol = 1e-8;     // relative residual |r| / |b|
+  long max_iterations = 1000;
+  bool matrix_free = false;
+  bool jacobi = true;  // Jacobi preconditioner (else none)
+};
+
+// The options both methods take: definite, cg_tol, cg_max_iter, matrix_free, preconditioner.
+std::vector<ParameterSpec> linear_solve_option_specs();
+LinearSolveOptions linear_solve_options(const Parameters& options);
+
+// One linearized implicit Euler step, with damping explicit or implicit (see above).
+class LinearizedImplicitEuler final : public Integrator {
+ public:
+  LinearizedImplicitEuler(const MethodInfo& info, bool implicit_damping,
+                          LinearSolveOptions options);
+
+  const MethodInfo& info() const override { return info_; }
+  std::optional<std::string> not_applicable(const Problem& p) const override;
+  void init(const Problem& p, double t0, const Vec& y0) override;
+  [[nodiscard]] StepStatus step(const Problem& p, double t, double h, Vec& y,
+                                StepStats& stats) override;
+
+ private:
+  // A's pattern (union of K's, D's and the diagonal) and where K, D and M land in it.
+  void build_system_pattern();
+  bool jacobian_patterns_unchanged() const;
+  // A = M - c h D - h^2 K with the fixed rows and columns replaced by the identity.
+  void fill_system(double h);
+  // out = A p without assembling A.
+  void apply_matrix_free(double h, CRef p, VRef out);
+  // inverse_diagonal_ for the preconditioner; false (and a message) if diag(A) has an entry
+  // <= 0, which proves A is not positive definite.
+  bool prepare_preconditioner(StepStats& stats);
+
+  const MethodInfo& info_;
+  bool implicit_damping_;
+  LinearSolveOptions options_;
+  Stiffness kind_;
+
+  const MechanicalSystem* system_ = nullptr;
+  double t_ = 0.0;        // the state at which matrix-free products are taken
+  bool damping_ = false;  // is D part of A?
+  Vec x_, v_, f_, kv_, b_, dv_;
+  Vec mass_;  // per DOF, 0 on fixed DOFs
+  Vec free_;  // 1 on free DOFs, 0 on fixed ones
+  Vec inverse_diagonal_;
+  Vec q_, kq_, dq_;  // matrix-free scratch
+  SpMat K_, D_, A_;
+  // Value offsets into A_ of K_'s and D_'s entries and of the diagonal; the off-diagonal
+  // entries of A_ in a fixed row or column.
+  std::vector<int> k_to_a_, d_to_a_, diagonal_, fixed_entries_;
+  // K_'s and D_'s index arrays when the maps were built.
+  std::vector<int> k_outer_, k_inner_, d_outer_, d_inner_;
+  CgWorkspace cg_;
+};
+
+}  // namespace odestudy

@@ -1,0 +1,68 @@
+#include "odestudy/problems/network/block_pattern.hpp"
+
+#include <algorithm>
+
+namespace odestudy {
+
+BlockPattern::BlockPattern(Eigen::Index particles,
+                           const std::vector<std::pair<Eigen::Index, Eigen::Index>>& pairs) {
+  const Eigen::Index n = 3 * particles;
+  std::vector<Eigen::Triplet<double>> entries;
+  entries.reserve(9 * (static_cast<std::size_t>(particles) + 2 * pairs.size()));
+  auto add_block = [&](Eigen::Index a, Eigen::Index b) {
+    for (int c = 0; c < 3; ++c)
+      for (int r = 0; r < 3; ++r) entries.emplace_back(3 * a + r, 3 * b + c, 1.0);
+  };
+  for (Eigen::Index p = 0; p < particles; ++p) add_block(p, p);
+  for (const auto& [i, j] : pairs) {
+    add_block(i, j);
+    add_block(j, i);
+  }
+  pattern_.resize(n, n);
+  pattern_.setFromTriplets(entries.begin(), entries.end());
+  pattern_.makeCompressed();
+  pattern_.coeffs().setZero();
+
+  diagonal_.reserve(static_cast<std::size_t>(particles));
+  for (Eigen::Index p = 0; p < particles; ++p) diagonal_.push_back(block_offsets(p, p));
+  pairs_.reserve(pairs.size());
+  for (const auto& [i, j] : pairs)
+    pairs_.push_back(
+        {block_offsets(i, i), block_offsets(i, j), block_offsets(j, i), block_offsets(j, j)});
+}
+
+std::array<int, 3> BlockPattern::block_offsets(Eigen::Index row_particle,
+                                               Eigen::Index col_particle) const {
+  std::array<int, 3> offsets{};
+  const int* outer = pattern_.outerIndexPtr();
+  const int* inner = pattern_.innerIndexPtr();
+  for (int c = 0; c < 3; ++c) {
+    const Eigen::Index col = 3 * col_particle + c;
+    const int* begin = inner + outer[col];
+    const int* end = inner + outer[col + 1];
+    const int* top = std::lower_bound(begin, end, static_cast<int>(3 * row_particle));
+    offsets[static_cast<std::size_t>(c)] = static_cast<int>(top - inner);
+  }
+  return offsets;
+}
+
+bool BlockPattern::holds_pattern(const SpMat& m) const {
+  if (m.rows() != pattern_.rows() || m.cols() != pattern_.cols() || !m.isCompressed() ||
+      m.nonZeros() != pattern_.nonZeros())
+    return false;
+  const auto outer = pattern_.outerSize() + 1;
+  return std::equal(pattern_.outerIndexPtr(), pattern_.outerIndexPtr() + outer,
+                    m.outerIndexPtr()) &&
+         std::equal(pattern_.innerIndexPtr(), pattern_.innerIndexPtr() + pattern_.nonZeros(),
+                    m.innerIndexPtr());
+}
+
+void BlockPattern::reset(SpMat& m) const {
+  if (holds_pattern(m)) {
+    m.coeffs().setZero();
+  } else {
+    m = pattern_;
+  }
+}
+
+}  // namespace odestudy
