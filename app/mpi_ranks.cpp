@@ -11,7 +11,11 @@
 //   beat    rank -> 0   every 2 s: alive (a rank silent for 60 s has hung: the run ends)
 //   ping    0 -> rank   after a signal: who is still there?
 //   note    rank -> 0   the answer to ping, or a signal the rank received
-//   stop    0 -> rank   every job has ended: finalize
+//   stop    0 -> rank   every job has ended
+//   release 0 -> rank   rank 0 has written its output: finalize
+// Between stop and release a rank waits in the same sleeping poll, not in MPI_Finalize: Open
+// MPI's finalize waits for every rank in a loop of progress calls and 100 us sleeps, which
+// took about a tenth of a core (measured) from rank 0's writing and rendering.
 // When a rank dies, mpirun sends SIGTERM to the others about a second later. Rank 0 then pings
 // every rank; those that do not answer within 0.25 s are the dead ones, and its message names
 // them with the jobs they were running.
@@ -34,7 +38,7 @@ namespace odestudy::app {
 
 namespace {
 
-enum Tag : int { kHello = 1, kJob, kResult, kBeat, kPing, kNote, kStop };
+enum Tag : int { kHello = 1, kJob, kResult, kBeat, kPing, kNote, kStop, kRelease };
 
 constexpr long kPollNanoseconds = 2'000'000;
 constexpr double kBeatSeconds = 2.0;
@@ -258,6 +262,11 @@ MpiRanks::MpiRanks() {
 }
 
 MpiRanks::~MpiRanks() {
+  if (rank_ == 0) {
+    Outbox outbox;
+    for (int k = 1; k < size_; ++k) outbox.send(k, kRelease, {});
+    outbox.flush(10.0);
+  }
   MPI_Finalize();
 }
 
@@ -402,9 +411,18 @@ void MpiRanks::serve(const Plan& plan) {
         compute.submit(static_cast<std::size_t>(job.index), std::move(job.needs));
       } else if (m->tag == kPing) {
         outbox.send(0, kNote, wire::encode(pending_signal()));
-      } else if (m->tag == kStop) {
+      } else if (m->tag == kRelease) {  // rank 0 ended before handing out the jobs
         outbox.flush(10.0);
         return;
+      } else if (m->tag == kStop) {
+        outbox.flush(10.0);
+        // Rank 0 writes; a signal now is caught and waits, as on rank 0 (mpirun ends this rank
+        // if rank 0 dies).
+        while (true) {
+          while (auto r = poll_message(0))
+            if (r->tag == kRelease) return;
+          pause();
+        }
       }
     }
     if (auto r = compute.take()) outbox.send(0, kResult, wire::encode(*r));

@@ -10,8 +10,10 @@ reports/pagekit.py; this file says what each page shows. Without matplotlib the 
 tables are still written, with a note saying what to install.
 """
 import math
+import multiprocessing
 import os
 import sys
+from types import SimpleNamespace
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
@@ -1640,22 +1642,44 @@ def prune_figures(root, pages):
             os.remove(os.path.join(folder, name))
 
 
+def build_page(make, root):
+    """One page, in a process of its own: writes it, its numbers and its figures, and returns
+    what the index and the pruning need of it (name, title, section titles, figures), or the
+    error."""
+    try:
+        page = make(Data(root))
+        page.write()
+        sections = [SimpleNamespace(title=s.title) for s in page.sections]
+        return SimpleNamespace(name=page.name, title=page.title, sections=sections,
+                               figures=page.figures), None
+    except Exception as e:  # one broken page must not take the others down
+        import traceback
+
+        traceback.print_exc()
+        return None, f"{make.__name__}: {e!r}"
+
+
 def main():
     if len(sys.argv) != 2:
         print("usage: render.py DIR", file=sys.stderr)
         return 2
-    data = Data(sys.argv[1])
-    built, failed = [], []
-    for make in (convergence_page, stability_page, energy_page, cloth_page):
-        try:
-            page = make(data)
-            page.write()
-            built.append(page)
-        except Exception as e:  # one broken page must not take the others down
-            import traceback
-
-            traceback.print_exc()
-            failed.append(f"{make.__name__}: {e!r}")
+    root = sys.argv[1]
+    makers = (convergence_page, stability_page, energy_page, cloth_page)
+    # The pages share nothing but the data they read: each is drawn in a process of its own, as
+    # many at a time as there are processors to run them (the figures take nearly all of the
+    # time, the cloth page's about half, so it starts first). The files are those of one
+    # process drawing them all.
+    workers = min(len(makers), len(os.sched_getaffinity(0)))
+    if workers > 1:
+        order = [makers.index(cloth_page)] + [i for i, m in enumerate(makers) if m != cloth_page]
+        with multiprocessing.get_context("fork").Pool(workers) as pool:
+            done = pool.starmap(build_page, [(makers[i], root) for i in order], chunksize=1)
+        results = [done[order.index(i)] for i in range(len(makers))]
+    else:
+        results = [build_page(make, root) for make in makers]
+    built = [page for page, _ in results if page is not None]
+    failed = [error for _, error in results if error is not None]
+    data = Data(root)
     atomic_write(os.path.join(data.root, "README.md"), index_page(data, built))
     if not failed:
         prune_figures(data.root, built)

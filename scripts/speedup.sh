@@ -3,11 +3,13 @@
 # and the largest job's share of the work (1 / share bounds the speed-up on any number of
 # processes). Writes reports/speedup.md (generated) and reports/data/speedup.json.
 #   scripts/speedup.sh [--quick] [--ranks K] [--repeat R]
-# Each repetition runs the serial report (one job at a time) and then the report under
-# `mpirun -n K` (default 2), both into fresh folders seeded with the committed
-# reports/data/timings.json (so that both schedule by the same measured costs), and checks that
-# the data of every run are the serial run's bytes (wall times blanked). Medians over R
-# repetitions (default 1). On a shared machine the numbers say as much about the load as about
+# Each repetition runs the serial report (one job at a time, in job order) and then the report
+# under `mpirun -n K` (default 2) into fresh folders, the latter seeded with the serial run's
+# data/timings.json (so that it schedules by measured costs, as a second run of the report
+# does), and checks that the data of every run are the serial run's bytes (wall times blanked).
+# Medians over R repetitions (default 1). The full report takes about 10 minutes per
+# repetition on a quiet 2-core machine (both runs and the build); the page states the script's
+# own run time. On a shared machine the numbers say as much about the load as about
 # the code: the load average before and after is written beside them.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -33,6 +35,7 @@ export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
 oversubscribe=()
 if (( ranks > $(nproc) )); then oversubscribe=(--oversubscribe); fi
 
+script_start="$(date +%s.%N)"
 work="$(mktemp -d "${TMPDIR:-/tmp}/odestudy-speedup.XXXXXX")"
 trap 'rm -rf "$work"' EXIT
 load_before="$(cut -d' ' -f1-3 /proc/loadavg)"
@@ -41,7 +44,7 @@ for ((r = 1; r <= repeat; ++r)); do
   for mode in serial mpi; do
     dir="$work/$mode-$r"
     mkdir -p "$dir/data"
-    if [[ -f "$root/reports/data/timings.json" ]]; then cp "$root/reports/data/timings.json" "$dir/data/"; fi
+    if [[ "$mode" == mpi ]]; then cp "$work/serial-$r/data/timings.json" "$dir/data/"; fi
     echo "== repetition $r/$repeat: $mode" >&2
     start="$(now)"
     if [[ "$mode" == serial ]]; then
@@ -56,10 +59,11 @@ done
 load_after="$(cut -d' ' -f1-3 /proc/loadavg)"
 
 /usr/bin/python3 - "$work" "$root" "$ranks" "$repeat" "${#quick[@]}" "$load_before" "$load_after" \
-  "$(nproc)" <<'EOF'
+  "$(nproc)" "$script_start" <<'EOF'
 import json, os, re, statistics, sys, time
 
-work, root, ranks, repeat, quick, load_before, load_after, cores = sys.argv[1:]
+work, root, ranks, repeat, quick, load_before, load_after, cores, script_start = sys.argv[1:]
+script_seconds = time.time() - float(script_start)
 ranks, repeat, quick, cores = int(ranks), int(repeat), quick == "1", int(cores)
 runs = {"serial": [], "mpi": []}
 for line in open(os.path.join(work, "times")):
@@ -100,6 +104,7 @@ result = {
     "largest": {"label": largest["label"], "cpu_seconds": largest["cpu_seconds"],
                 "share": share, "bound": 1.0 / share},
     "bound_on_ranks": bound,
+    "script_seconds": script_seconds,
     "runs": {m: [{"whole": r["whole"], "jobs": r["jobs"]} for r in runs[m]] for m in runs},
 }
 
@@ -129,8 +134,11 @@ t += (f"The report is {len(jobs)} jobs, {work_cpu:.1f} s of processor time in th
       f"largest, `{largest['label']}`, takes {largest['cpu_seconds']:.2f} s: "
       f"**{100 * share:.1f} %** of the total, so no schedule on any number of processes can make "
       f"the jobs more than {1 / share:.1f} times faster, and on {ranks} processes the bound is "
-      f"min({ranks}, {1 / share:.1f}) = {bound:.2f}. The rendering (reports/render.py, one "
-      "process) is outside the jobs and bounds the whole command further.\n\n")
+      f"min({ranks}, {1 / share:.1f}) = {bound:.2f}. What runs after the jobs, on rank 0 alone "
+      "(writing the data; reports/render.py, which draws its pages in as many processes as "
+      "there are cores, in both runs), bounds the whole command further: with the serial "
+      f"run's {whole_s - jobs_s:.1f} s of it, {ranks} ranks can make the whole command at most "
+      f"{whole_s / (whole_s - jobs_s + jobs_s / bound):.2f} times faster.\n\n")
 t += ("Output: the data files of every run are " + ("**the same bytes**" if identical else
       "**NOT the same bytes**") + f" as those of the first serial run ({len(reference)} files; "
       "wall times blanked, meta.json and timings.json left out).\n\n")
@@ -139,7 +147,8 @@ for j in jobs[:10]:
     t += f"| `{j['label']}` | {j['cpu_seconds']:.2f} | {100 * j['cpu_seconds'] / work_cpu:.1f} % |\n"
 t += ("\nRebuilt by `scripts/speedup.sh" + (" --quick" if quick else "")
       + (f" --ranks {ranks}" if ranks != 2 else "") + (f" --repeat {repeat}" if repeat != 1 else "")
-      + "`; the data are in [data/speedup.json](data/speedup.json).\n")
+      + f"` in {script_seconds / 60:.1f} min (the build, then each run); the data are in "
+      "[data/speedup.json](data/speedup.json).\n")
 atomic(os.path.join(root, "reports", "speedup.md"), t)
 print(f"speed-up on {ranks} ranks: whole command {whole_s / whole_m:.2f} ({whole_s:.1f} s -> "
       f"{whole_m:.1f} s), jobs {jobs_s / jobs_m:.2f} ({jobs_s:.1f} s -> {jobs_m:.1f} s); largest job "
