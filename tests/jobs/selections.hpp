@@ -3,6 +3,7 @@
 // jobs need, region boundaries, an order fit; each runs in seconds), and mpirun.
 #pragma once
 
+#include <cstdlib>
 #include <filesystem>
 #include <map>
 #include <string>
@@ -34,10 +35,18 @@ inline fs::path scratch(const std::string& tag) {
 }
 
 // Lets mpirun run as root (the tests run as root in CI and as a user elsewhere; both variables
-// are ignored for a user).
+// are ignored for a user). Under AddressSanitizer the ranks check memory errors but not leaks:
+// Open MPI's plugins, unloaded in MPI_Finalize, leave allocations LeakSanitizer cannot
+// attribute to a library, so no suppression can name them (a ten-line MPI program reports
+// 121 KB in 3,347 allocations and exits 1). Ignored by a build without ASan.
 inline const std::vector<std::string>& mpirun_environment() {
-  static const std::vector<std::string> env = {"OMPI_ALLOW_RUN_AS_ROOT=1",
-                                               "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1"};
+  static const std::vector<std::string> env = [] {
+    const char* asan = std::getenv("ASAN_OPTIONS");
+    return std::vector<std::string>{"OMPI_ALLOW_RUN_AS_ROOT=1", "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1",
+                                    std::string("ASAN_OPTIONS=") +
+                                        (asan != nullptr ? std::string(asan) + ":" : "") +
+                                        "detect_leaks=0"};
+  }();
   return env;
 }
 

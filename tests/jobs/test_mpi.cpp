@@ -47,15 +47,16 @@ TEST(Mpi, StabilityAndEnergyGiveTheSerialBytes) {
   }
 }
 
-TEST(Mpi, QuickReportGivesTheSerialData) {
-  const fs::path serial_dir = scratch("mpi_report_serial");
-  const Outcome serial = run_odestudy(kReport + " --out " + serial_dir.string());
+// The report's data files of `args` serially and under mpirun -n 2 and -n 3: the same bytes.
+void expect_report_data_as_serial(const std::string& args, const std::string& tag) {
+  const fs::path serial_dir = scratch(tag + "_serial");
+  const Outcome serial = run_odestudy(args + " --out " + serial_dir.string());
   ASSERT_EQ(serial.code, 0) << serial.out << serial.err;
   const auto expected = data_files(serial_dir);
   EXPECT_GE(expected.size(), 10u);
   for (const Ranks& r : kRankCounts) {
-    const fs::path dir = scratch("mpi_report_" + std::to_string(r.n));
-    const Outcome o = mpirun(r.n, kReport + " --out " + dir.string(), r.oversubscribe);
+    const fs::path dir = scratch(tag + "_" + std::to_string(r.n));
+    const Outcome o = mpirun(r.n, args + " --out " + dir.string(), r.oversubscribe);
     ASSERT_EQ(o.code, 0) << o.out << o.err;
     EXPECT_NE(o.out.find(std::to_string(r.n) + " MPI ranks"), std::string::npos) << o.out;
     const auto files = data_files(dir);
@@ -68,6 +69,16 @@ TEST(Mpi, QuickReportGivesTheSerialData) {
     fs::remove_all(dir);
   }
   fs::remove_all(serial_dir);
+}
+
+TEST(Mpi, QuickReportGivesTheSerialData) {
+  expect_report_data_as_serial(kReport, "mpi_report");
+}
+
+// Every part of the quick report (its data; the pages are rendered from them by one program
+// on rank 0 alone), three times over: minutes.
+TEST(Mpi, SlowWholeQuickReportGivesTheSerialData) {
+  expect_report_data_as_serial("report --quick --no-render", "mpi_whole_report");
 }
 
 // Rank 1 is killed once it is computing (its processor time grows): mpirun stops the others,
