@@ -7,9 +7,9 @@
 # under `mpirun -n K` (default 2) into fresh folders, the latter seeded with the serial run's
 # data/timings.json (so that it schedules by measured costs, as a second run of the report
 # does), and checks that the data of every run are the serial run's bytes (wall times blanked).
-# Medians over R repetitions (default 1). The full report takes about 10 minutes per
-# repetition on a quiet 2-core machine (both runs and the build); the page states the script's
-# own run time. On a shared machine the numbers say as much about the load as about
+# Medians over R repetitions (default 1). One repetition of the full report took 10 minutes
+# on this 2-core machine under a load average of 10 (both runs and an up-to-date build); the
+# page states the script's own run time. On a shared machine the numbers say as much about the load as about
 # the code: the load average before and after is written beside them.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
