@@ -3,6 +3,13 @@
 file(GLOB ODESTUDY_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp
      ${CMAKE_CURRENT_SOURCE_DIR}/serve/*.cpp)
 list(REMOVE_ITEM ODESTUDY_CLI_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
+# The job layer's MPI ranks (mpi_ranks.cpp), or the refusal of mpirun without MPI (mpi_none.cpp).
+if(ODESTUDY_WITH_MPI)
+  find_package(MPI REQUIRED COMPONENTS CXX)
+  list(REMOVE_ITEM ODESTUDY_CLI_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/mpi_none.cpp)
+else()
+  list(REMOVE_ITEM ODESTUDY_CLI_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/mpi_ranks.cpp)
+endif()
 add_library(odestudy_cli STATIC ${ODESTUDY_CLI_SOURCES})
 target_compile_options(odestudy_cli PRIVATE ${ODESTUDY_WARNINGS})
 # The command line's own headers ("app/...") are not installed; they come from the tree.
@@ -15,6 +22,9 @@ find_package(Threads REQUIRED)
 target_link_libraries(odestudy_cli
   PUBLIC odestudy::core CLI11::CLI11 PkgConfig::HTTPLIB Threads::Threads
   PRIVATE fmt::fmt nlohmann_json::nlohmann_json)
+if(ODESTUDY_WITH_MPI)
+  target_link_libraries(odestudy_cli PRIVATE MPI::MPI_CXX)
+endif()
 # `odestudy report` renders with the plotting script of this source tree.
 target_compile_definitions(odestudy_cli PRIVATE ODESTUDY_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
