@@ -27,6 +27,10 @@ odestudy_find_package(SUNDIALS 6.4 REQUIRED COMPONENTS cvode arkode nvecserial s
 odestudy_find_package(fmt REQUIRED)
 odestudy_find_package(nlohmann_json 3.10 REQUIRED)
 find_package(CLI11 REQUIRED)
+# CHOLMOD (SuiteSparse) for the direct solvers of the linearized implicit methods: found by
+# cmake/FindCHOLMOD.cmake, installed with the package for consumers of the static library.
+list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
+odestudy_find_package(CHOLMOD 3 REQUIRED)
 find_path(SPECTRA_INCLUDE_DIR Spectra/SymEigsSolver.h REQUIRED)
 if(ODESTUDY_WITH_ODEINT)
   odestudy_find_package(Boost 1.74 QUIET)
@@ -76,7 +80,7 @@ target_link_libraries(odestudy_core
           SUNDIALS::cvode_shared SUNDIALS::arkode_shared SUNDIALS::nvecserial_shared
           SUNDIALS::sunmatrixdense_shared SUNDIALS::sunmatrixsparse_shared
           SUNDIALS::sunlinsoldense_shared SUNDIALS::sunlinsolklu_shared
-          SUNDIALS::sunlinsolpcg_shared SUNDIALS::sunlinsolspgmr_shared)
+          SUNDIALS::sunlinsolpcg_shared SUNDIALS::sunlinsolspgmr_shared CHOLMOD::CHOLMOD)
 # OpenMP: the cloth kernels and CG products run on all cores (deterministically, see cloth.hpp).
 odestudy_find_package(OpenMP COMPONENTS CXX)
 if(OpenMP_CXX_FOUND)

@@ -66,6 +66,8 @@ long SteppedRun::advance(long steps, const Observer& observe) {
     r.totals.newton_iterations += s.newton_iterations;
     r.totals.linear_iterations += s.linear_iterations;
     r.totals.linear_solves += s.linear_solves;
+    r.totals.factorizations += s.factorizations;
+    r.totals.solver_fallbacks += s.solver_fallbacks;
     r.totals.constraint_iterations += s.constraint_iterations;
     r.totals.constraint_violation = std::max(r.totals.constraint_violation, s.constraint_violation);
     r.totals.last_residual = s.last_residual;

@@ -3,7 +3,9 @@
 #include <fmt/format.h>
 #include <fmt/ostream.h>
 
+#include <fstream>
 #include <iostream>
+#include <limits>
 
 #include "app/common.hpp"
 #include "odestudy/analysis/norms.hpp"
@@ -97,11 +99,76 @@ void print_energy(const RunSummary& s) {
                *s.energy_max_error);
 }
 
+// The memory a run needs, estimated from the parameters before anything of the problem's size
+// is allocated: the problem's storage and the integrator's (registry entries' size and memory).
+struct MemoryEstimate {
+  double particles = 0.0, problem = 0.0, method = 0.0, jacobian_entries = 0.0;
+  double total() const { return problem + method; }
+};
+
+std::optional<MemoryEstimate> estimate_memory(const RunFlags& f, const IntegratorEntry& entry,
+                                              const Parameters& options) {
+  const ProblemEntry* p = find_problem(f.problem);
+  if (p == nullptr || !p->size) return std::nullopt;
+  try {
+    Parameters params(p->parameters);
+    for (const auto& a : f.sets) {
+      auto [key, value] = split_assignment(a);
+      params.set(key, value);
+    }
+    const NetworkSize size = p->size(params);
+    MemoryEstimate m{size.particles, size.problem_bytes(), 0.0, size.jacobian_entries()};
+    if (entry.memory) m.method = entry.memory(size, options);
+    return m;
+  } catch (const InvalidParameter&) {
+    return std::nullopt;  // reported with the flag when the problem or integrator is built
+  }
+}
+
+// MemAvailable of /proc/meminfo in bytes: what can be allocated without swapping.
+std::optional<double> available_memory() {
+  std::ifstream in("/proc/meminfo");
+  std::string key, unit;
+  double kib = 0.0;
+  while (in >> key >> kib >> unit)
+    if (key == "MemAvailable:") return 1024.0 * kib;
+  return std::nullopt;
+}
+
+void refuse_if_too_large(const RunFlags& f, const IntegratorEntry& entry,
+                         const std::optional<MemoryEstimate>& m) {
+  if (!m) return;
+  const auto gb = [](double bytes) { return bytes / 1e9; };
+  const std::string what = fmt::format(
+      "{} with {}: an estimated {:.3g} GB ({:.3g} GB for {:.4g} particles, {:.3g} GB "
+      "for the integrator)",
+      f.problem, entry.info.name, gb(m->total()), gb(m->problem), m->particles, gb(m->method));
+  const auto available = available_memory();
+  if (available && m->total() > *available)
+    throw UsageError(
+        fmt::format("--set: {} exceeds the {:.3g} GB this machine has available (MemAvailable, "
+                    "/proc/meminfo); accepted: a smaller size",
+                    what, gb(*available)));
+  // Sparse matrices are indexed by int.
+  if (m->jacobian_entries > static_cast<double>(std::numeric_limits<int>::max()))
+    throw UsageError(fmt::format(
+        "--set: {}; its stiffness matrix's {:.3g} entries exceed the 32-bit indices of the "
+        "sparse matrices",
+        what, m->jacobian_entries));
+}
+
 int run(const RunFlags& f) {
-  auto problem = problem_from_flags(f.problem, f.sets);
   const IntegratorEntry& entry = integrator_from_flag(f.integrator);
   const Parameters options = integrator_options(entry, f.opts, f.rtol, f.atol);
-  auto integrator = entry.make(options);
+  const auto memory = estimate_memory(f, entry, options);
+  refuse_if_too_large(f, entry, memory);
+  auto problem = problem_from_flags(f.problem, f.sets);
+  std::unique_ptr<Integrator> integrator;
+  try {
+    integrator = entry.make(options);
+  } catch (const InvalidParameter& e) {  // a combination of options rejected as a whole
+    throw UsageError(fmt::format("--opt ({}): {}", entry.info.name, e.what()));
+  }
   if (auto why = integrator->not_applicable(*problem)) {
     throw UsageError(fmt::format("--integrator: {} does not apply to {}: {}", entry.info.name,
                                  problem->name(), *why));
@@ -187,6 +254,8 @@ int run(const RunFlags& f) {
       {"newton_iterations", r.totals.newton_iterations},
       {"linear_solves", r.totals.linear_solves},
       {"linear_iterations", r.totals.linear_iterations},
+      {"factorizations", r.totals.factorizations},
+      {"solver_fallbacks", r.totals.solver_fallbacks},
       {"constraint_iterations", r.totals.constraint_iterations},
       {"status", run_status_name(r.status)},
       {"message", r.message},
@@ -209,6 +278,9 @@ int run(const RunFlags& f) {
                                        ? nlohmann::json(r.totals.constraint_violation)
                                        : nlohmann::json()},
       {"wall_seconds", r.wall_seconds},
+      {"memory_estimate_bytes",
+       memory ? nlohmann::json{{"problem", memory->problem}, {"integrator", memory->method}}
+              : nlohmann::json()},
   };
   if (f.json) {
     std::cout << j.dump(2) << "\n";
@@ -237,6 +309,10 @@ int run(const RunFlags& f) {
     fmt::print("  newton iterations {}\n", r.totals.newton_iterations);
   if (r.totals.linear_iterations)
     fmt::print("  linear iterations {}\n", r.totals.linear_iterations);
+  if (r.totals.factorizations) fmt::print("  factorizations    {}\n", r.totals.factorizations);
+  if (r.totals.solver_fallbacks)
+    fmt::print("  solver fallbacks  {} (iterative solves redone directly)\n",
+               r.totals.solver_fallbacks);
   if (s.error_max)
     fmt::print("  error vs exact    final {:.3e}, max {:.3e} ({})\n", s.error_final.value_or(NAN),
                *s.error_max, kErrorNormName);

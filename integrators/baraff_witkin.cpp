@@ -20,9 +20,13 @@ const IntegratorEntry& baraff_witkin_entry() {
   static const IntegratorEntry entry{
       MethodInfo{"baraff-witkin", 1, Family::implicit, false,
                  "Baraff-Witkin (M - h D - h^2 K) dv = h (f + h K v), CG solve"},
-      linear_solve_option_specs(), [](const Parameters& options) -> std::unique_ptr<Integrator> {
+      linear_solve_option_specs(),
+      [](const Parameters& options) -> std::unique_ptr<Integrator> {
         return std::make_unique<LinearizedImplicitEuler>(baraff_witkin_entry().info, true,
                                                          linear_solve_options(options));
+      },
+      [](const NetworkSize& size, const Parameters& options) {
+        return linearized_implicit_bytes(size, linear_solve_options(options));
       }};
   return entry;
 }

@@ -24,9 +24,13 @@ const IntegratorEntry& implicit_euler_cg_entry() {
   static const IntegratorEntry entry{
       MethodInfo{"implicit-euler-cg", 1, Family::implicit, false,
                  "linearized implicit Euler (M - h^2 K) v+ = M v + h f, CG solve"},
-      linear_solve_option_specs(), [](const Parameters& options) -> std::unique_ptr<Integrator> {
+      linear_solve_option_specs(),
+      [](const Parameters& options) -> std::unique_ptr<Integrator> {
         return std::make_unique<LinearizedImplicitEuler>(implicit_euler_cg_entry().info, false,
                                                          linear_solve_options(options));
+      },
+      [](const NetworkSize& size, const Parameters& options) {
+        return linearized_implicit_bytes(size, linear_solve_options(options));
       }};
   return entry;
 }

@@ -36,6 +36,8 @@ struct StepStats {
   long newton_iterations = 0;
   long linear_iterations = 0;  // iterative linear-solver iterations (CG, GMRES)
   long linear_solves = 0;      // direct or iterative solves
+  long factorizations = 0;     // numeric sparse (incomplete) Cholesky factorizations
+  long solver_fallbacks = 0;   // iterative solves that hit their cap and were redone directly
   long constraint_iterations = 0;
   double constraint_violation = 0.0;  // max relative violation after the last projection
   double last_residual = 0.0;         // the last linear / Newton residual

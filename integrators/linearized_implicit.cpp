@@ -109,9 +109,21 @@ std::vector<ParameterSpec> linear_solve_option_specs() {
                           "false: the notes' K, which may make the system indefinite"),
       ParameterSpec::positive("cg_tol", 1e-8, "CG stopping tolerance on |r| / |b|"),
       ParameterSpec::integer("cg_max_iter", 1000, 1, 1000000000, "CG iteration cap per step"),
-      ParameterSpec::flag("matrix_free", false,
-                          "products K p without assembling K (Jacobi then uses diag(M))"),
-      ParameterSpec::choice("preconditioner", {"jacobi", "none"}, 0, "CG preconditioner"),
+      ParameterSpec::flag(
+          "matrix_free", false,
+          "products K p without assembling K, by the CG of solver=jacobi (Jacobi then "
+          "uses diag(M))"),
+      ParameterSpec::choice("preconditioner", {"jacobi", "none"}, 0,
+                            "the preconditioner of solver=jacobi (none: plain CG, selects it)"),
+      ParameterSpec::choice("solver", {"jacobi", "ic", "cholmod", "factor-pcg"}, 2,
+                            "linear solver: Jacobi CG, IC(0) CG, CHOLMOD Cholesky each step, CG "
+                            "preconditioned by an earlier step's CHOLMOD factor"),
+      ParameterSpec::flag("fallback", true,
+                          "redo a CG solve that reaches cg_max_iter with CHOLMOD (the pattern "
+                          "is analyzed at setup)"),
+      ParameterSpec::integer("refactor_iter", 0, 0, 1000000000,
+                             "factor-pcg: refactorize after a step of more CG iterations; 0: "
+                             "when a step costs more than the average since the factorization"),
   };
 }
 
@@ -122,7 +134,42 @@ LinearSolveOptions linear_solve_options(const Parameters& options) {
   o.max_iterations = options.integer("cg_max_iter");
   o.matrix_free = options.flag("matrix_free");
   o.jacobi = options.choice("preconditioner") == "jacobi";
+  const std::string& solver = options.choice("solver");
+  o.solver = solver == "jacobi"    ? LinearSolver::jacobi
+             : solver == "ic"      ? LinearSolver::ic
+             : solver == "cholmod" ? LinearSolver::cholmod
+                                   : LinearSolver::factor_pcg;
+  o.fallback = options.flag("fallback");
+  o.refactor_iterations = options.integer("refactor_iter");
+  // matrix_free=true and preconditioner=none are the CG's own options: they select it over
+  // the default direct solver, and contradict a solver that factorizes the assembled matrix.
+  if (o.matrix_free || !o.jacobi) {
+    if (o.solver == LinearSolver::ic || o.solver == LinearSolver::factor_pcg)
+      throw InvalidParameter(fmt::format(
+          "{} needs solver=jacobi (or the default): solver={} factorizes the assembled matrix",
+          o.matrix_free ? "matrix_free=true" : "preconditioner=none", solver));
+    o.solver = LinearSolver::jacobi;
+  }
   return o;
+}
+
+double linearized_implicit_bytes(const NetworkSize& size, const LinearSolveOptions& options) {
+  const double dofs = size.dofs();
+  const double k = size.jacobian_entries();
+  // x, v, f, Kv, b, dv, the matrix-free scratch, mass, free, the diagonal and CG's four.
+  double bytes = 17.0 * 8.0 * dofs;
+  if (options.matrix_free) return bytes + 12.0 * k;  // D only
+  // K, D and A (value and row index each), their value maps and the copies of their indices.
+  bytes += 3.0 * 12.0 * k + 2.0 * 4.0 * k + 2.0 * 8.0 * k;
+  if (options.solver == LinearSolver::ic) bytes += 16.0 * (k / 2.0 + dofs);
+  if (options.solver == LinearSolver::cholmod || options.solver == LinearSolver::factor_pcg ||
+      options.fallback) {
+    const double entries = kFactorFill * dofs * std::log2(std::max(2.0, size.particles));
+    // The factor's values and (at most as many) row indices; the numeric factorization's
+    // temporaries: the permuted lower triangle of A and the column-count workspaces.
+    bytes += 12.0 * entries + 12.0 * k / 2.0 + 64.0 * dofs;
+  }
+  return bytes;
 }
 
 LinearizedImplicitEuler::LinearizedImplicitEuler(const MethodInfo& info, bool implicit_damping,
@@ -190,6 +237,18 @@ void LinearizedImplicitEuler::build_system_pattern() {
       if (it.row() != it.col() && (free_[it.row()] == 0.0 || free_[it.col()] == 0.0))
         fixed_entries_.push_back(static_cast<int>(&it.valueRef() - A_.valuePtr()));
 
+  // The factorizations' symbolic analysis, once for the pattern.
+  if (options_.solver == LinearSolver::ic) incomplete_.analyze(A_);
+  if (options_.solver == LinearSolver::cholmod || options_.solver == LinearSolver::factor_pcg ||
+      options_.fallback) {
+    cholesky_.analyze(A_);
+    // One CG iteration: a solve with L and L^T (2 flops an entry each) and a product with A.
+    factorization_cost_ =
+        cholesky_.factorization_flops() /
+        (4.0 * cholesky_.factor_entries() + 2.0 * static_cast<double>(A_.nonZeros()));
+  }
+  factor_valid_ = false;
+
   k_outer_ = copy_indices(K_.outerIndexPtr(), K_.outerSize() + 1);
   k_inner_ = copy_indices(K_.innerIndexPtr(), K_.nonZeros());
   if (damping_) {
@@ -248,7 +307,8 @@ bool LinearizedImplicitEuler::prepare_preconditioner(StepStats& stats) {
           info_.name, i, aii);
       return false;
     }
-    if (options_.jacobi) inverse_diagonal_[static_cast<Eigen::Index>(i)] = 1.0 / aii;
+    if (options_.jacobi && options_.solver == LinearSolver::jacobi)
+      inverse_diagonal_[static_cast<Eigen::Index>(i)] = 1.0 / aii;
   }
   return true;
 }
@@ -279,20 +339,22 @@ StepStatus LinearizedImplicitEuler::step(const Problem& p, double t, double h, V
   }
   if (!prepare_preconditioner(stats)) return StepStatus::linear_solve_failed;
 
-  CgResult cg;
-  if (options_.matrix_free) {
-    cg = preconditioned_cg([&](CRef q, VRef out) { apply_matrix_free(h, q, out); },
-                           inverse_diagonal_, b_, dv_, options_.tol, options_.max_iterations, cg_);
-  } else {
-    cg = preconditioned_cg([&](CRef q, VRef out) { symmetric_product(A_, q, out); },
-                           inverse_diagonal_, b_, dv_, options_.tol, options_.max_iterations, cg_);
+  if (const StepStatus status = solve_system(h, stats); status != StepStatus::ok) return status;
+  // v+ = v + dv, x+ = x + h v+
+  v_ += dv_;
+  x_ += h * v_;
+  if (!x_.allFinite() || !v_.allFinite()) {
+    stats.message = fmt::format("{}: non-finite state at t = {:g}", info_.name, t + h);
+    return StepStatus::diverged;
   }
-  ++stats.linear_solves;
-  stats.linear_iterations += cg.iterations;
-  stats.last_residual = cg.relative_residual;
+  m.join(x_, v_, y);
+  return StepStatus::ok;
+}
+
+StepStatus LinearizedImplicitEuler::cg_status(const CgResult& cg, StepStats& stats) const {
   switch (cg.outcome) {
     case CgResult::Outcome::converged:
-      break;
+      return StepStatus::ok;
     case CgResult::Outcome::max_iterations:
       stats.message = fmt::format(
           "{}: CG did not converge in {} iterations (relative residual {:.3g} > cg_tol {:.3g})",
@@ -305,15 +367,96 @@ StepStatus LinearizedImplicitEuler::step(const Problem& p, double t, double h, V
           info_.name, cg.curvature, cg.iterations);
       return StepStatus::linear_solve_failed;
   }
-  // v+ = v + dv, x+ = x + h v+
-  v_ += dv_;
-  x_ += h * v_;
-  if (!x_.allFinite() || !v_.allFinite()) {
-    stats.message = fmt::format("{}: non-finite state at t = {:g}", info_.name, t + h);
-    return StepStatus::diverged;
+  return StepStatus::linear_solve_failed;
+}
+
+StepStatus LinearizedImplicitEuler::solve_directly(StepStats& stats) {
+  ++stats.factorizations;
+  ++stats.linear_solves;
+  if (!cholesky_.factorize(A_)) {
+    factor_valid_ = false;
+    stats.message = fmt::format(
+        "{}: the system matrix is not positive definite (CHOLMOD's factorization failed at "
+        "column {}); use definite=true or a smaller h",
+        info_.name, cholesky_.failed_column());
+    return StepStatus::linear_solve_failed;
   }
-  m.join(x_, v_, y);
+  cholesky_.solve(b_, dv_);
+  stats.last_residual = 0.0;
+  factor_valid_ = true;
+  refactor_due_ = false;
+  cost_since_factorization_ = factorization_cost_ + 1.0;
+  steps_since_factorization_ = 1;
   return StepStatus::ok;
+}
+
+void LinearizedImplicitEuler::schedule_refactorization(long iterations) {
+  cost_since_factorization_ += static_cast<double>(iterations);
+  ++steps_since_factorization_;
+  // Refactorizing before the next step pays when this step cost more than the average step
+  // since the factorization: with iterations that grow as A drifts from the factored matrix,
+  // this keeps the average cost a step near its minimum over the refactorization interval.
+  const double average =
+      cost_since_factorization_ / static_cast<double>(steps_since_factorization_);
+  refactor_due_ = options_.refactor_iterations > 0 ? iterations > options_.refactor_iterations
+                                                   : static_cast<double>(iterations) > average;
+}
+
+StepStatus LinearizedImplicitEuler::solve_system(double h, StepStats& stats) {
+  const LinearSolver solver = options_.solver;
+  if (solver == LinearSolver::cholmod ||
+      (solver == LinearSolver::factor_pcg && (!factor_valid_ || refactor_due_)))
+    return solve_directly(stats);
+
+  auto apply_A = [&](CRef q, VRef out) { symmetric_product(A_, q, out); };
+  CgResult cg;
+  if (solver == LinearSolver::jacobi && options_.matrix_free) {
+    cg = preconditioned_cg([&](CRef q, VRef out) { apply_matrix_free(h, q, out); },
+                           inverse_diagonal_, b_, dv_, options_.tol, options_.max_iterations, cg_);
+  } else if (solver == LinearSolver::jacobi) {
+    cg = preconditioned_cg(apply_A, inverse_diagonal_, b_, dv_, options_.tol,
+                           options_.max_iterations, cg_);
+  } else {
+    if (solver == LinearSolver::ic) {
+      ++stats.factorizations;
+      if (!incomplete_.factorize(A_)) {
+        stats.message = fmt::format(
+            "{}: the incomplete Cholesky factorization found no positive pivots even on A + "
+            "1e3 diag(A)",
+            info_.name);
+        return StepStatus::linear_solve_failed;
+      }
+    }
+    auto apply_P = [&](CRef r, VRef z) {
+      if (solver == LinearSolver::ic) {
+        incomplete_.solve(r, z);
+      } else {
+        cholesky_.solve(r, z);
+      }
+      return cg_kernels::dot(r, z);
+    };
+    cg = preconditioned_cg_with(apply_A, apply_P, b_, dv_, options_.tol, options_.max_iterations,
+                                cg_);
+  }
+  ++stats.linear_solves;
+  stats.linear_iterations += cg.iterations;
+  stats.last_residual = cg.relative_residual;
+  if (cg.outcome == CgResult::Outcome::converged) {
+    if (solver == LinearSolver::factor_pcg) schedule_refactorization(cg.iterations);
+    return StepStatus::ok;
+  }
+  // A CG at its cap is redone directly; an indefinite A would fail the factorization too.
+  if (cg.outcome != CgResult::Outcome::max_iterations || !options_.fallback ||
+      !cholesky_.analyzed())
+    return cg_status(cg, stats);
+  ++stats.solver_fallbacks;
+  const StepStatus direct = solve_directly(stats);
+  if (direct != StepStatus::ok)
+    stats.message += fmt::format(
+        " (after CG reached its cap of {} iterations at relative "
+        "residual {:.3g})",
+        cg.iterations, cg.relative_residual);
+  return direct;
 }
 
 }  // namespace odestudy

@@ -18,7 +18,13 @@
 // block is exactly the system of the free DOFs (the filter of Baraff & Witkin, section 5,
 // applied to the matrix once per step instead of to every CG vector).
 //
-// The solver is preconditioned CG as in Eigen's conjugate_gradient (the same recurrences and
+// The linear solver is an option (LinearSolver below): CG preconditioned by Jacobi, by IC(0)
+// of this step's A, or by the CHOLMOD factor of an earlier step's A, or CHOLMOD's direct
+// solve each step (sparse_cholesky.hpp); the pattern's symbolic analysis is done once in
+// init(). A CG that reaches its cap is redone by the direct solve (counted as a fallback);
+// the step fails only when that fails too (A not positive definite).
+//
+// The CG is preconditioned CG as in Eigen's conjugate_gradient (the same recurrences and
 // stopping rule |r| < cg_tol |b|, Jacobi preconditioner), written out here for two reasons:
 // Eigen's allocates four vectors per solve (step() allocates nothing), and it keeps iterating
 // when it meets p^T A p <= 0, whereas this one stops and reports that A is not positive
@@ -37,6 +43,8 @@
 #include <vector>
 
 #include "odestudy/integrators/integrator.hpp"
+#include "odestudy/integrators/sparse_cholesky.hpp"
+#include "odestudy/problems/registry.hpp"
 
 namespace odestudy {
 
@@ -84,11 +92,12 @@ struct CgResult {
 };
 
 // Solves A x = b for symmetric positive definite A, given as apply_A(p, out): out = A p, from
-// x = 0, with the preconditioner P^-1 = diag(inverse_diagonal). Stops when |r| < tol |b|,
-// after max_iterations products, or at the first p^T A p <= 0 (A not positive definite).
-template <class ApplyA>
-CgResult preconditioned_cg(const ApplyA& apply_A, CRef inverse_diagonal, CRef b, VRef x, double tol,
-                           long max_iterations, CgWorkspace& w) {
+// x = 0, with the SPD preconditioner given as apply_P(r, z): z = P^-1 r, returning r . z.
+// Stops when |r| < tol |b|, after max_iterations products, or at the first p^T A p <= 0 (A not
+// positive definite).
+template <class ApplyA, class ApplyP>
+CgResult preconditioned_cg_with(const ApplyA& apply_A, const ApplyP& apply_P, CRef b, VRef x,
+                                double tol, long max_iterations, CgWorkspace& w) {
   CgResult result;
   x.setZero();
   const double b_norm2 = b.squaredNorm();
@@ -100,9 +109,9 @@ CgResult preconditioned_cg(const ApplyA& apply_A, CRef inverse_diagonal, CRef b,
   // 1e-156 must not underflow p^T A p to zero and look indefinite.
   const double b_norm = std::sqrt(b_norm2);
   const double threshold = tol * tol;
-  w.r = b / b_norm;                                                  // r = b - A x, x = 0
-  double rz = cg_kernels::precondition(inverse_diagonal, w.r, w.z);  // z = P^-1 r
-  w.p = w.z;                                                         // first search direction
+  w.r = b / b_norm;               // r = b - A x, x = 0
+  double rz = apply_P(w.r, w.z);  // z = P^-1 r
+  w.p = w.z;                      // first search direction
   auto finish = [&](CgResult::Outcome outcome) {
     x *= b_norm;
     result.outcome = outcome;
@@ -120,24 +129,60 @@ CgResult preconditioned_cg(const ApplyA& apply_A, CRef inverse_diagonal, CRef b,
     const double r_norm2 = cg_kernels::update_solution(alpha, w.p, w.Ap, x, w.r);
     result.relative_residual = std::sqrt(r_norm2);
     if (r_norm2 < threshold) return finish(CgResult::Outcome::converged);
-    const double rz_new = cg_kernels::precondition(inverse_diagonal, w.r, w.z);
+    const double rz_new = apply_P(w.r, w.z);
     cg_kernels::update_direction(rz_new / rz, w.z, w.p);  // beta = r+.z+ / r.z
     rz = rz_new;
   }
   return finish(CgResult::Outcome::max_iterations);
 }
 
+// The same with the Jacobi preconditioner P^-1 = diag(inverse_diagonal).
+template <class ApplyA>
+CgResult preconditioned_cg(const ApplyA& apply_A, CRef inverse_diagonal, CRef b, VRef x, double tol,
+                           long max_iterations, CgWorkspace& w) {
+  return preconditioned_cg_with(
+      apply_A, [&](CRef r, VRef z) { return cg_kernels::precondition(inverse_diagonal, r, z); }, b,
+      x, tol, max_iterations, w);
+}
+
+// How A dv = b is solved (see "Linear solvers" in the README):
+//   jacobi      Jacobi-preconditioned CG (matrix-free possible);
+//   ic          CG preconditioned by IC(0) of this step's A (sparse_cholesky.hpp);
+//   cholmod     CHOLMOD's supernodal Cholesky of this step's A, one direct solve;
+//   factor_pcg  CG preconditioned by the CHOLMOD factor of an earlier step's A; refactorized
+//               when a step's iterations exceed the average cost a step since the last
+//               factorization (in units of one CG iteration, the factorization counted by its
+//               flops), or a fixed count refactor_iter; a fresh factor solves directly.
+enum class LinearSolver { jacobi, ic, cholmod, factor_pcg };
+
 struct LinearSolveOptions {
   bool definite = true;  // K = spring_definite (else spring)
   double tol = 1e-8;     // relative residual |r| / |b|
   long max_iterations = 1000;
   bool matrix_free = false;
-  bool jacobi = true;  // Jacobi preconditioner (else none)
+  bool jacobi = true;  // Jacobi preconditioner (else none), for solver jacobi
+  LinearSolver solver = LinearSolver::cholmod;
+  // A CG solve that reaches max_iterations is redone by CHOLMOD (the pattern is analyzed in
+  // init() when this is on, for every assembled solver).
+  bool fallback = true;
+  long refactor_iterations = 0;  // factor_pcg: refactorize above this many; 0: automatic
 };
 
-// The options both methods take: definite, cg_tol, cg_max_iter, matrix_free, preconditioner.
+// The options both methods take: definite, cg_tol, cg_max_iter, matrix_free, preconditioner,
+// solver, fallback, refactor_iter. Throws InvalidParameter for matrix_free with a solver
+// that needs the assembled matrix.
 std::vector<ParameterSpec> linear_solve_option_specs();
 LinearSolveOptions linear_solve_options(const Parameters& options);
+
+// Estimated bytes of LinearizedImplicitEuler's storage on a spring network: vectors, K, D, A
+// and their maps, and the factor the options need (CHOLMOD's entries from kFactorFill below,
+// with its temporaries; IC(0): A's lower triangle).
+double linearized_implicit_bytes(const NetworkSize& size, const LinearSolveOptions& options);
+// CHOLMOD's factor of A on a grid cloth holds about kFactorFill dofs log2(particles) entries
+// (nested-dissection fill of a 2D grid grows as N log N): its symbolic analysis gives 11.1,
+// 13.5, 14.7, 18.6 and 18.3 times dofs log2(particles) at n = 16, 32, 64, 128 and 256, so 20
+// bounds them (tests/test_linear_solvers.cpp checks it at n = 16 ... 64).
+inline constexpr double kFactorFill = 20.0;
 
 // One linearized implicit Euler step, with damping explicit or implicit (see above).
 class LinearizedImplicitEuler final : public Integrator {
@@ -162,6 +207,14 @@ class LinearizedImplicitEuler final : public Integrator {
   // inverse_diagonal_ for the preconditioner; false (and a message) if diag(A) has an entry
   // <= 0, which proves A is not positive definite.
   bool prepare_preconditioner(StepStats& stats);
+  // dv_ = A^-1 b_ by the chosen solver, with the fallback; the counters go to stats.
+  StepStatus solve_system(double h, StepStats& stats);
+  // dv_ = A^-1 b_ by a fresh CHOLMOD factorization of A_.
+  StepStatus solve_directly(StepStats& stats);
+  // The CG result as a step status and message.
+  StepStatus cg_status(const CgResult& cg, StepStats& stats) const;
+  // factor_pcg: after a step that took `iterations` CG iterations with the old factor.
+  void schedule_refactorization(long iterations);
 
   const MethodInfo& info_;
   bool implicit_damping_;
@@ -183,6 +236,15 @@ class LinearizedImplicitEuler final : public Integrator {
   // K_'s and D_'s index arrays when the maps were built.
   std::vector<int> k_outer_, k_inner_, d_outer_, d_inner_;
   CgWorkspace cg_;
+  SparseCholesky cholesky_;
+  IncompleteCholesky incomplete_;
+  // factor_pcg: is cholesky_ a factorization of some earlier A, is a new one due, and the
+  // cost since it was made (in CG iterations: its flops, then each step's iterations).
+  bool factor_valid_ = false;
+  bool refactor_due_ = false;
+  double factorization_cost_ = 0.0;
+  double cost_since_factorization_ = 0.0;
+  long steps_since_factorization_ = 0;
 };
 
 }  // namespace odestudy

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "odestudy/integrators/integrator.hpp"
+#include "odestudy/problems/registry.hpp"
 
 namespace odestudy {
 
@@ -16,6 +17,10 @@ struct IntegratorEntry {
   MethodInfo info;
   std::vector<ParameterSpec> options;  // integrator options (tolerances, caps, solvers)
   std::function<std::unique_ptr<Integrator>(const Parameters&)> make;
+  // Estimated bytes of the method's own storage on a spring network of the given size with
+  // the given options (its matrices, factors and vectors); empty when negligible beside the
+  // problem's.
+  std::function<double(const NetworkSize&, const Parameters&)> memory = {};
 };
 
 // The entry of a method class that has a static method() and is constructible from its

@@ -11,6 +11,20 @@
 
 namespace odestudy {
 
+// A spring network's size from its parameters alone: what a memory estimate needs before the
+// problem is built (app/cmd_run.cpp refuses a run that would not fit).
+struct NetworkSize {
+  double particles = 0.0;
+  double springs = 0.0;
+  double dofs() const { return 3.0 * particles; }
+  // Stored entries of K (and of D): a 3x3 block per particle and two per spring.
+  double jacobian_entries() const { return 9.0 * (particles + 2.0 * springs); }
+  // The problem's own storage: the peak resident memory of `odestudy run` on the default
+  // cloth at n = 128 and 256 less that at n = 2, over the particles, is 5.3 kB (springs, their
+  // packed and coloured copies, the block pattern, K and D), rounded up to 6 kB.
+  double problem_bytes() const { return 6144.0 * particles; }
+};
+
 struct ProblemEntry {
   std::string name;
   std::string summary;
@@ -25,6 +39,8 @@ struct ProblemEntry {
   // (a small cloth) and the end time (0: the problem's default).
   std::vector<std::string> audit_parameters = {};
   double audit_t_end = 0.0;
+  // The size of the problem the parameters describe, without building it; empty when unknown.
+  std::function<NetworkSize(const Parameters&)> size = {};
 };
 
 const std::vector<ProblemEntry>& problem_registry();

@@ -94,7 +94,8 @@ TEST(Cli, BadInputIsExitTwoWithOneLineNamingTheFlag) {
       {base + "--steps 1000 --max-steps 100", "--max-steps 100"},
       {base + "--dt 1e-9", "exceed --max-steps"},
       {"--threads 0 " + base + "--dt 0.1", "--threads"},
-      {"run --problem cloth --integrator rk4 --dt 0.1 --set n=1001", "[2, 1000]"},
+      {"run --problem cloth --integrator rk4 --dt 0.1 --set n=100001", "[2, 100000]"},
+      {"run --problem cloth --integrator rk4 --dt 0.1 --set n=20000", "MemAvailable"},
   };
   for (const auto& [args, needle] : bad) {
     Outcome o = run(args);

@@ -445,9 +445,9 @@ TEST(ClothIntegrators, CountEvaluationsAndSolves) {
     std::vector<std::string> options;
     long jacobians_per_step;
   };
-  for (const Expect& e : std::vector<Expect>{{&implicit_euler_cg_entry(), {}, 1},
+  for (const Expect& e : std::vector<Expect>{{&implicit_euler_cg_entry(), {"solver=jacobi"}, 1},
                                              {&implicit_euler_cg_entry(), {"matrix_free=true"}, 0},
-                                             {&baraff_witkin_entry(), {}, 1},
+                                             {&baraff_witkin_entry(), {"solver=jacobi"}, 1},
                                              {&baraff_witkin_entry(), {"matrix_free=true"}, 1},
                                              {&verlet_constrained_entry(), {}, 0}}) {
     auto m = make_method(*e.entry, e.options);

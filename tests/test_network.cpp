@@ -316,6 +316,7 @@ TEST(SpringNetwork, ImplicitCgMethodsRunOnTheNetwork) {
       const IntegratorEntry& entry = *find_integrator(name);
       Parameters o(entry.options);
       o.set("matrix_free", matrix_free ? "true" : "false");
+      o.set("solver", "jacobi");  // the same CG, assembled or not
       o.set("cg_tol", "1e-12");
       auto m = entry.make(o);
       ASSERT_FALSE(m->not_applicable(*s.network).has_value()) << name;

@@ -66,7 +66,10 @@ Obstacle make_obstacle(const Parameters& p, double size) {
 
 std::vector<ParameterSpec> cloth_parameters() {
   return {
-      ParameterSpec::integer("n", 10, 2, 1000, "particles per side of the square grid"),
+      ParameterSpec::integer(
+          "n", 10, 2, 100000,
+          "particles per side of the square grid (odestudy run refuses a size that would not "
+          "fit in memory)"),
       ParameterSpec::positive("size", 1.0, "edge length of the cloth [m]"),
       ParameterSpec::positive("mass", 1.0, "total mass, spread evenly over the particles [kg]"),
       ParameterSpec::non_negative("ks_structural", 1e4,
@@ -151,7 +154,13 @@ const ProblemEntry& cloth_entry() {
       // respond to gravity (the stiffest period is 7.5 ms there), short enough for step counts
       // up to 2^18 and a CVODE reference.
       /*audit_parameters=*/{"n=4"},
-      /*audit_t_end=*/0.05};
+      /*audit_t_end=*/0.05,
+      // n^2 particles; structural 2 n (n - 1), shear 2 (n - 1)^2, bend 2 n (n - 2) springs.
+      [](const Parameters& p) {
+        const double n = static_cast<double>(p.integer("n"));
+        return NetworkSize{n * n, 2.0 * n * (n - 1.0) + 2.0 * (n - 1.0) * (n - 1.0) +
+                                      2.0 * n * std::max(0.0, n - 2.0)};
+      }};
   return entry;
 }
 

@@ -1,0 +1,322 @@
+// The linear solvers of implicit-euler-cg and baraff-witkin (integrators/linearized_implicit.hpp,
+// integrators/sparse_cholesky.hpp): each gives the step of a dense solve of
+// A = M - c h D - h^2 K to its tolerance, the counters say what was done (iterations,
+// factorizations, fallbacks), a CG at its cap falls back to the direct solve, and the default
+// cloth runs at h = 1/60.
+#include <fmt/format.h>
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <chrono>
+#include <nlohmann/json.hpp>
+#include <random>
+
+#include "cli_run.hpp"
+#include "odestudy/integrators/linearized_implicit.hpp"
+#include "odestudy/integrators/registry.hpp"
+#include "odestudy/integrators/sparse_cholesky.hpp"
+#include "odestudy/problems/registry.hpp"
+
+namespace odestudy {
+namespace {
+
+constexpr double kEps = std::numeric_limits<double>::epsilon();
+constexpr double kFrame = 1.0 / 60.0;
+const std::vector<std::string> kSolvers = {"jacobi", "ic", "cholmod", "factor-pcg"};
+
+std::unique_ptr<Integrator> method(const std::string& name,
+                                   const std::vector<std::string>& assignments) {
+  const IntegratorEntry* e = find_integrator(name);
+  Parameters o(e->options);
+  for (const auto& a : assignments) {
+    auto [key, value] = split_assignment(a);
+    o.set(key, value);
+  }
+  return e->make(o);
+}
+
+// `steps` frames of baraff-witkin with the given options from y (advanced in place); the summed
+// counters. Every step must succeed.
+StepStats fall(const Problem& p, const std::vector<std::string>& options, long steps, Vec& y) {
+  auto m = method("baraff-witkin", options);
+  m->init(p, 0.0, y);
+  StepStats stats;
+  for (long k = 0; k < steps; ++k) {
+    const StepStatus status = m->step(p, static_cast<double>(k) * kFrame, kFrame, y, stats);
+    EXPECT_EQ(status, StepStatus::ok) << stats.message;
+    if (status != StepStatus::ok) break;
+  }
+  return stats;
+}
+
+// The step of the linearized implicit method by a dense Cholesky solve of A dv = b, with A's
+// condition number (for the error bound of an iterative solve).
+struct DenseStep {
+  Vec y;
+  double dv_norm = 0.0;
+  double condition = 0.0;
+};
+
+DenseStep dense_step(const Problem& p, const Vec& y, double h, bool implicit_damping) {
+  const MechanicalSystem& m = *p.mechanical();
+  const Eigen::Index n = m.dofs();
+  Vec x(n), v(n), f(n);
+  m.split(y, x, v);
+  m.force(0.0, x, v, f);
+  SpMat K, D;
+  m.force_jacobians(0.0, x, v, &K, &D, Stiffness::spring_definite);
+  const Vec& w = m.inverse_mass();
+  Eigen::MatrixXd A = -h * h * Eigen::MatrixXd(K);
+  if (implicit_damping) A -= h * Eigen::MatrixXd(D);
+  Vec b = h * (f + h * (K * v));
+  for (Eigen::Index i = 0; i < n; ++i) {
+    if (w[i] > 0.0) {
+      A(i, i) += 1.0 / w[i];
+      continue;
+    }
+    A.row(i).setZero();  // fixed DOF: dv = 0
+    A.col(i).setZero();
+    A(i, i) = 1.0;
+    b[i] = 0.0;
+  }
+  const Eigen::LLT<Eigen::MatrixXd> llt(A);
+  const Vec dv = llt.solve(b);
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(A, Eigen::EigenvaluesOnly);
+  DenseStep s;
+  s.condition = eig.eigenvalues().maxCoeff() / eig.eigenvalues().minCoeff();
+  s.dv_norm = dv.norm();
+  const Vec v1 = v + dv;
+  const Vec x1 = x + h * v1;
+  s.y.resize(y.size());
+  m.join(x1, v1, s.y);
+  return s;
+}
+
+// A small cloth, fallen for a few frames (stretched, moving) so that D and the velocity terms
+// matter.
+struct FallenCloth {
+  std::unique_ptr<Problem> p = make_problem("cloth", {"n=6"});
+  Vec y = p->initial_state();
+  FallenCloth() { fall(*p, {"solver=cholmod"}, 10, y); }
+};
+
+TEST(LinearSolvers, EachGivesTheDenseSolvesStep) {
+  const FallenCloth c;
+  const double tol = 1e-10;
+  for (const std::string name : {"implicit-euler-cg", "baraff-witkin"}) {
+    const bool implicit_damping = name == "baraff-witkin";
+    // implicit-euler-cg's explicit dampers limit h (its header); a tenth of a frame is stable.
+    const double h = implicit_damping ? kFrame : 1e-3;
+    for (const std::string& solver : kSolvers) {
+      SCOPED_TRACE(name + " solver=" + solver);
+      auto m = method(name, {"solver=" + solver, fmt::format("cg_tol={}", tol)});
+      Vec y = c.y;
+      m->init(*c.p, 0.0, y);
+      // Two steps: factor-pcg solves the first directly and the second by CG with the first
+      // step's factor.
+      StepStats first;
+      ASSERT_EQ(m->step(*c.p, 0.0, h, y, first), StepStatus::ok) << first.message;
+      const DenseStep dense = dense_step(*c.p, y, h, implicit_damping);
+      StepStats second;
+      ASSERT_EQ(m->step(*c.p, 0.0, h, y, second), StepStatus::ok) << second.message;
+      // |dv - dv*| <= cond(A) (|r| / |b|) |dv*| for an iterative solve, and cond(A) n eps |dv*|
+      // for a backward-stable direct one (the dense solve's own error included). The error in
+      // v is that in dv, in x h times it.
+      const bool direct = solver == "cholmod";
+      const double n = static_cast<double>(c.y.size() / 2);
+      const double bound =
+          dense.condition * ((direct ? 0.0 : tol) + 2.0 * n * kEps) * dense.dv_norm;
+      EXPECT_LE((y - dense.y).norm(), (1.0 + h) * bound) << "cond(A) = " << dense.condition;
+      EXPECT_EQ(second.linear_solves, 1);
+      EXPECT_EQ(second.solver_fallbacks, 0);
+      EXPECT_EQ(second.linear_iterations > 0, !direct) << second.linear_iterations;
+      EXPECT_EQ(second.factorizations, solver == "ic" || direct ? 1 : 0);
+    }
+  }
+}
+
+// Over a minute of frames of the default cloth's fall (n = 16): the counters per solver.
+TEST(LinearSolvers, CountersSayWhatEachSolverDid) {
+  auto p = make_problem("cloth", {"n=16"});
+  const long steps = 60;
+  for (const std::string& solver : kSolvers) {
+    SCOPED_TRACE(solver);
+    Vec y = p->initial_state();
+    const StepStats stats = fall(*p, {"solver=" + solver}, steps, y);
+    EXPECT_EQ(stats.linear_solves, steps);
+    EXPECT_EQ(stats.solver_fallbacks, 0);
+    if (solver == "jacobi") {
+      EXPECT_EQ(stats.factorizations, 0);
+      EXPECT_GT(stats.linear_iterations, steps);
+    } else if (solver == "ic" || solver == "cholmod") {
+      EXPECT_EQ(stats.factorizations, steps);
+      EXPECT_EQ(stats.linear_iterations > 0, solver == "ic");
+    } else {
+      // The factor is reused: fewer factorizations than steps, CG in between.
+      EXPECT_GE(stats.factorizations, 1);
+      EXPECT_LT(stats.factorizations, steps);
+      EXPECT_GT(stats.linear_iterations, 0);
+    }
+  }
+}
+
+// A CG capped below what it needs: every step falls back to CHOLMOD, is counted, and the run
+// is the direct solver's; without the fallback the first step fails.
+TEST(LinearSolvers, CgAtItsCapFallsBackToTheFactorization) {
+  auto p = make_problem("cloth", {"n=12"});
+  const long steps = 20;
+  Vec direct_y = p->initial_state();
+  fall(*p, {"solver=cholmod"}, steps, direct_y);
+  for (const std::string solver : {"jacobi", "ic"}) {
+    SCOPED_TRACE(solver);
+    Vec y = p->initial_state();
+    const StepStats stats = fall(*p, {"solver=" + solver, "cg_max_iter=2"}, steps, y);
+    EXPECT_EQ(stats.solver_fallbacks, steps);
+    EXPECT_EQ(stats.linear_iterations, 2 * steps);
+    EXPECT_EQ(stats.factorizations, (solver == "ic" ? 2 : 1) * steps);
+    EXPECT_EQ(y, direct_y) << "the fallback is the direct solve";
+
+    auto strict = method("baraff-witkin", {"solver=" + solver, "cg_max_iter=2", "fallback=false"});
+    Vec z = p->initial_state();
+    strict->init(*p, 0.0, z);
+    StepStats failed;
+    EXPECT_EQ(strict->step(*p, 0.0, kFrame, z, failed), StepStatus::linear_solve_failed);
+    EXPECT_NE(failed.message.find("did not converge in 2 iterations"), std::string::npos)
+        << failed.message;
+  }
+}
+
+// An indefinite A (the notes' K with compressed springs, definite=false, at a large step):
+// CHOLMOD says so, and the step fails with that reason.
+TEST(LinearSolvers, DirectSolveReportsAnIndefiniteMatrix) {
+  auto p = make_problem("cloth", {"n=6", "prestretch=-0.2"});
+  auto m = method("implicit-euler-cg", {"solver=cholmod", "definite=false"});
+  Vec y = p->initial_state();
+  m->init(*p, 0.0, y);
+  StepStats stats;
+  ASSERT_EQ(m->step(*p, 0.0, 0.05, y, stats), StepStatus::linear_solve_failed);
+  EXPECT_NE(stats.message.find("not positive definite"), std::string::npos) << stats.message;
+}
+
+// IC(0) is exact where the factor has no fill: on a tridiagonal SPD matrix L L^T = A.
+TEST(LinearSolvers, IncompleteCholeskyIsExactWithoutFill) {
+  const Eigen::Index n = 50;
+  SpMat A(n, n);
+  std::vector<Eigen::Triplet<double>> t;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    t.emplace_back(i, i, 2.5);
+    if (i > 0) {
+      t.emplace_back(i, i - 1, -1.0);
+      t.emplace_back(i - 1, i, -1.0);
+    }
+  }
+  A.setFromTriplets(t.begin(), t.end());
+  IncompleteCholesky ic;
+  ic.analyze(A);
+  ASSERT_TRUE(ic.factorize(A));
+  EXPECT_EQ(ic.shift(), 0.0);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  Vec b(n);
+  for (Eigen::Index i = 0; i < n; ++i) b[i] = u(rng);
+  Vec x(n);
+  ic.solve(b, x);
+  // Cholesky of a matrix with condition < 10: forward error a few n eps.
+  EXPECT_LE((A * x - b).norm(), 10.0 * static_cast<double>(n) * kEps * b.norm());
+}
+
+using testing::run_cli;
+
+// `odestudy run ... --integrator baraff-witkin --steps 60 --t-end 1`: a second of the default
+// cloth at 60 frames a second, status ok with the default solver (it failed at n = 64 with
+// Jacobi CG before).
+void expect_frame_rate_run_ok(long n) {
+  const auto o = run_cli(fmt::format(
+      "run --problem cloth --set n={} --integrator baraff-witkin --steps 60 --t-end 1 --json", n));
+  ASSERT_EQ(o.code, 0) << o.err;
+  const auto j = nlohmann::json::parse(o.out);
+  EXPECT_EQ(j["status"], "ok") << j["message"];
+  EXPECT_EQ(j["steps_done"], 60);
+  EXPECT_EQ(j["linear_solves"], 60);
+  EXPECT_EQ(j["factorizations"], 60);
+  EXPECT_EQ(j["solver_fallbacks"], 0);
+}
+
+TEST(LinearSolvers, CliFrameRateClothRunsOk) {
+  expect_frame_rate_run_ok(32);
+}
+TEST(LinearSolvers, CliFrameRateClothRunsOkAtN64Slow) {
+  expect_frame_rate_run_ok(64);
+}
+TEST(LinearSolvers, CliFrameRateClothRunsOkAtN128Slow) {
+  expect_frame_rate_run_ok(128);
+}
+
+TEST(LinearSolvers, CliRejectsAnUnknownSolverAndMatrixFreeFactorization) {
+  auto o = run_cli("run --problem cloth --integrator baraff-witkin --steps 1 --opt solver=lu");
+  EXPECT_EQ(o.code, 2);
+  EXPECT_NE(o.err.find("solver"), std::string::npos) << o.err;
+  EXPECT_NE(o.err.find("factor-pcg"), std::string::npos) << o.err;
+  EXPECT_EQ(std::count(o.err.begin(), o.err.end(), '\n'), 1) << o.err;
+  o = run_cli(
+      "run --problem cloth --integrator baraff-witkin --steps 1 --opt solver=ic --opt "
+      "matrix_free=true");
+  EXPECT_EQ(o.code, 2);
+  EXPECT_NE(o.err.find("matrix_free=true needs solver=jacobi"), std::string::npos) << o.err;
+  // Without a solver named, matrix_free=true selects the CG.
+  o = run_cli(
+      "run --problem cloth --integrator baraff-witkin --steps 2 --t-end 0.01 --opt "
+      "matrix_free=true --json");
+  ASSERT_EQ(o.code, 0) << o.err;
+  const auto j = nlohmann::json::parse(o.out);
+  EXPECT_GT(j["linear_iterations"].get<long>(), 0);
+  EXPECT_EQ(j["factorizations"], 0);
+}
+
+// A cloth far beyond the machine's memory is refused from its parameters, before anything of
+// its size is allocated: quickly, with exit 2 and the estimate.
+TEST(LinearSolvers, CliRefusesASizeBeyondTheMachinesMemory) {
+  const auto start = std::chrono::steady_clock::now();
+  const auto o = run_cli(
+      "run --problem cloth --set n=20000 --integrator baraff-witkin --steps 60 --t-end 1 --json");
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_EQ(o.code, 2) << o.err;
+  EXPECT_TRUE(o.out.empty());
+  EXPECT_EQ(std::count(o.err.begin(), o.err.end(), '\n'), 1) << o.err;
+  EXPECT_NE(o.err.find("an estimated"), std::string::npos) << o.err;
+  EXPECT_NE(o.err.find("4e+08 particles"), std::string::npos) << o.err;
+  EXPECT_NE(o.err.find("MemAvailable"), std::string::npos) << o.err;
+  // Building the 4e8 particles alone would take minutes and tens of GB.
+  EXPECT_LT(seconds, 5.0);
+}
+
+// The estimate of a run that fits is in its JSON, and the factor's share bounds what CHOLMOD's
+// symbolic analysis finds (kFactorFill is fitted above it), by less than a factor 2.
+TEST(LinearSolvers, FactorEstimateBoundsTheSymbolicAnalysis) {
+  for (long n : {16, 32, 64}) {
+    SCOPED_TRACE(n);
+    auto p = make_problem("cloth", {fmt::format("n={}", n)});
+    const MechanicalSystem& m = *p->mechanical();
+    const Vec y = p->initial_state();
+    Vec x(m.dofs()), v(m.dofs());
+    m.split(y, x, v);
+    SpMat K, D;
+    m.force_jacobians(0.0, x, v, &K, &D, Stiffness::spring_definite);
+    SpMat A = K + D;
+    A.makeCompressed();
+    SparseCholesky cholesky;
+    cholesky.analyze(A);
+    const double particles = static_cast<double>(n * n);
+    const double estimate = kFactorFill * 3.0 * particles * std::log2(particles);
+    EXPECT_GE(estimate, cholesky.factor_entries());
+    EXPECT_LE(estimate, 2.0 * cholesky.factor_entries());
+    // The pattern's entries as the size estimate counts them.
+    const NetworkSize size = find_problem("cloth")->size(p->parameters());
+    EXPECT_EQ(size.particles, particles);
+    EXPECT_EQ(size.jacobian_entries(), static_cast<double>(A.nonZeros()));
+  }
+}
+
+}  // namespace
+}  // namespace odestudy
