@@ -165,11 +165,14 @@ TEST(LinearSolvers, CountersSayWhatEachSolverDid) {
 TEST(LinearSolvers, CgAtItsCapFallsBackToTheFactorization) {
   auto p = make_problem("cloth", {"n=12"});
   const long steps = 20;
-  Vec direct_y = p->initial_state();
+  // From a fallen, moving state (the first step from rest is easy: b is gravity alone).
+  Vec y0 = p->initial_state();
+  fall(*p, {"solver=cholmod"}, 5, y0);
+  Vec direct_y = y0;
   fall(*p, {"solver=cholmod"}, steps, direct_y);
   for (const std::string solver : {"jacobi", "ic"}) {
     SCOPED_TRACE(solver);
-    Vec y = p->initial_state();
+    Vec y = y0;
     const StepStats stats = fall(*p, {"solver=" + solver, "cg_max_iter=2"}, steps, y);
     EXPECT_EQ(stats.solver_fallbacks, steps);
     EXPECT_EQ(stats.linear_iterations, 2 * steps);
@@ -177,7 +180,7 @@ TEST(LinearSolvers, CgAtItsCapFallsBackToTheFactorization) {
     EXPECT_EQ(y, direct_y) << "the fallback is the direct solve";
 
     auto strict = method("baraff-witkin", {"solver=" + solver, "cg_max_iter=2", "fallback=false"});
-    Vec z = p->initial_state();
+    Vec z = y0;
     strict->init(*p, 0.0, z);
     StepStats failed;
     EXPECT_EQ(strict->step(*p, 0.0, kFrame, z, failed), StepStatus::linear_solve_failed);
