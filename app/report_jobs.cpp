@@ -154,9 +154,12 @@ void cloth_jobs(JobList& j) {
            {"symplectic-euler", "0.0005", "500"},
            {"implicit-euler-cg", "0.01", "25"},
            {"baraff-witkin", "0.01", "25"}})
-    j.trajectory(
-        "cloth", fmt::format("cloth_hang_{}", m),
-        {"--problem", "cloth", "--integrator", m, "--dt", dt, "--t-end", "1", "--every", every});
+    // The page counts the implicit methods' CG iterations: their Jacobi CG, not the default
+    // direct solver.
+    j.trajectory("cloth", fmt::format("cloth_hang_{}", m),
+                 join({"--problem", "cloth", "--integrator", m, "--dt", dt, "--t-end", "1",
+                       "--every", every},
+                      m == "symplectic-euler" ? Args{} : Args{"--opt", "solver=jacobi"}));
   // Numerical damping: the undamped cloth, so that every loss of energy is the method's.
   const std::string damping_end = j.quick() ? "0.5" : "2";
   for (const auto& [m, dt, every] : std::vector<std::tuple<std::string, std::string, std::string>>{
@@ -178,7 +181,8 @@ void cloth_jobs(JobList& j) {
   // CG iterations against h omega_max: h at the default stiffness, the stiffness at h = 0.01
   // (all three ks scaled together, as the stability study does), and the notes' K without the
   // definiteness fix.
-  const Args cg = {"--problem", "cloth", "--set", "kd=0", "--integrator", "implicit-euler-cg"};
+  const Args cg = {"--problem",         "cloth", "--set",        "kd=0", "--integrator",
+                   "implicit-euler-cg", "--opt", "solver=jacobi"};
   for (const char* dt : {"0.002", "0.01", "0.05"})
     j.summary("cloth", fmt::format("cloth_cg_h{}", dt), join(cg, {"--dt", dt, "--t-end", "0.4"}));
   for (const auto& [ks, shear, bend] :
