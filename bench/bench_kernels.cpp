@@ -4,8 +4,14 @@
 // Each reports springs/s, ns per spring, the bytes, flops, square roots and divisions per spring
 // counted from the code (see the cost functions below), and time / floor, where the floor
 // comes from this binary's own triad and arithmetic measurements (bench_support.hpp).
+//
+// vs_plain/<kernel>/n:N runs a kernel and its plain reference (problems/network/
+// plain_kernels.hpp: the textbook scalar loop over the spring list in mesh order, compiled into
+// this binary) alternately on one thread, timing every call, and reports the medians in ns per
+// spring and their ratio ours / plain (the target: <= 0.6 at n = 128).
 #include "bench/bench_support.hpp"
 #include "odestudy/integrators/linearized_implicit.hpp"
+#include "odestudy/problems/network/plain_kernels.hpp"
 
 namespace odestudy::bench {
 
@@ -153,6 +159,61 @@ void cg_iterations(benchmark::State& state) {
   state.counters["cg_iterations_per_call"] = kCgIterations;
 }
 
+// Times ours() and plain() alternately on one thread and reports both medians per spring and
+// their ratio.
+template <class Ours, class Plain>
+void side_by_side(benchmark::State& state, const Scene& s, const Ours& ours, const Plain& plain) {
+  set_threads(1);
+  const Medians m = alternate(state, ours, plain);
+  state.counters["ours_ns_per_spring"] = 1e9 * m.a / s.springs;
+  state.counters["plain_ns_per_spring"] = 1e9 * m.b / s.springs;
+  state.counters["ours_over_plain"] = m.a / m.b;
+  state.counters["springs"] = s.springs;
+}
+
+void force_vs_plain(benchmark::State& state) {
+  Scene s(static_cast<int>(state.range(0)));
+  const Cloth& c = *s.cloth;
+  Vec f_plain(c.dofs());
+  side_by_side(
+      state, s, [&] { c.force(0.0, s.x(), s.v(), s.f); },
+      [&] { plain::force(c.springs(), c.masses(), c.gravity(), s.x(), s.v(), f_plain); });
+}
+
+// K of the definite kind and D (what baraff-witkin and implicit-euler-cg assemble), refilled
+// in the pattern.
+void assembly_vs_plain(benchmark::State& state) {
+  Scene s(static_cast<int>(state.range(0)));
+  const Cloth& c = *s.cloth;
+  const BlockPattern pattern = plain::pattern_of(c);
+  SpMat K, D, K_plain = pattern.pattern(), D_plain = pattern.pattern();
+  side_by_side(
+      state, s, [&] { c.force_jacobians(0.0, s.x(), s.v(), &K, &D, Stiffness::spring_definite); },
+      [&] {
+        plain::assemble(c.springs(), pattern, s.x(), s.v(), Stiffness::spring_definite, &K_plain,
+                        &D_plain);
+      });
+}
+
+// K p of the definite kind (what the matrix-free CG applies).
+void product_matrix_free_vs_plain(benchmark::State& state) {
+  Scene s(static_cast<int>(state.range(0)));
+  const Cloth& c = *s.cloth;
+  const Vec q = s.v();
+  Vec kq_plain(c.dofs());
+  side_by_side(
+      state, s, [&] { c.apply_stiffness(0.0, s.x(), s.v(), Stiffness::spring_definite, q, s.f); },
+      [&] {
+        plain::apply_stiffness(c.springs(), s.x(), s.v(), Stiffness::spring_definite, q, kq_plain);
+      });
+}
+
+void plain_sizes(benchmark::internal::Benchmark* b) {
+  b->ArgNames({"n"});
+  for (int n : {16, 32, 64, 128}) b->Args({n});
+  b->UseRealTime()->Unit(benchmark::kMicrosecond);
+}
+
 void sizes_and_threads(benchmark::internal::Benchmark* b) {
   b->ArgNames({"n", "threads"});
   for (int n : kSizes)
@@ -165,6 +226,9 @@ BENCHMARK(assembly)->Apply(sizes_and_threads);
 BENCHMARK(product_assembled)->Apply(sizes_and_threads);
 BENCHMARK(product_matrix_free)->Apply(sizes_and_threads);
 BENCHMARK(cg_iterations)->Apply(sizes_and_threads);
+BENCHMARK(force_vs_plain)->Name("vs_plain/force")->Apply(plain_sizes);
+BENCHMARK(assembly_vs_plain)->Name("vs_plain/assembly")->Apply(plain_sizes);
+BENCHMARK(product_matrix_free_vs_plain)->Name("vs_plain/product_matrix_free")->Apply(plain_sizes);
 
 }  // namespace
 

@@ -104,6 +104,37 @@ void one_step(benchmark::State& state, const Variant& variant, int n) {
   }
 }
 
+// rk4's step() against the four force evaluations it makes (Problem::rhs on the same state
+// into four buffers), timed alternately on one thread: the ratio is the cost of the stage
+// vectors (y + h/2 k, the final combination) over the forces. Target <= 1.1.
+void rk4_overhead(benchmark::State& state, int n) {
+  set_threads(1);
+  const auto cloth = make_cloth(n);
+  const auto integrator = find_integrator("rk4")->make(Parameters(find_integrator("rk4")->options));
+  const double h = step_size(n);
+  const Vec y0 = cloth->initial_state();
+  Vec y = y0;
+  integrator->init(*cloth, 0.0, y);
+  std::vector<Vec> k(4, Vec(y0.size()));
+  StepStats stats;
+  long steps = 0;
+  const Medians m = alternate(
+      state,
+      [&] {
+        // Restarted every kRestart steps, as in one_step (a copy, the same for both sides'
+        // caches: y0 is not touched by the forces).
+        if (++steps % kRestart == 0) y = y0;
+        integrator->step(*cloth, 0.0, h, y, stats);
+      },
+      [&] {
+        for (Vec& ki : k) cloth->rhs(0.0, y, ki);
+      });
+  state.counters["n"] = n;
+  state.counters["step_us"] = 1e6 * m.a;
+  state.counters["four_forces_us"] = 1e6 * m.b;
+  state.counters["step_over_four_forces"] = m.a / m.b;
+}
+
 std::vector<Variant> variants() {
   std::vector<Variant> list;
   for (const IntegratorEntry& e : integrator_registry())
@@ -123,6 +154,11 @@ void register_all() {
           ->Unit(benchmark::kMicrosecond);
     }
   }
+  for (int n : kSizes)
+    benchmark::RegisterBenchmark(("rk4_overhead/n:" + std::to_string(n)).c_str(),
+                                 [n](benchmark::State& s) { rk4_overhead(s, n); })
+        ->UseRealTime()
+        ->Unit(benchmark::kMicrosecond);
 }
 
 }  // namespace

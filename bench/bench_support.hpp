@@ -6,9 +6,12 @@
 
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "odestudy/integrators/integrator.hpp"
 #include "odestudy/problems/cloth/cloth.hpp"
@@ -68,6 +71,46 @@ class Stopwatch {
  private:
   std::chrono::steady_clock::time_point begin_;
 };
+
+// The medians [s] of two computations timed alternately.
+struct Medians {
+  double a = 0.0;
+  double b = 0.0;
+};
+
+inline double median(std::vector<double> v) {
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+  return v[v.size() / 2];
+}
+
+// The calling thread's CPU time [s]: on a loaded machine, unlike wall time, it leaves out the
+// slices the thread waited for a core.
+inline double thread_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
+// Runs a() then b() once each per iteration of the benchmark loop, after one warm-up call
+// each, timing every call in the thread's CPU time: two one-thread computations side by side
+// under the same machine state.
+template <class A, class B>
+Medians alternate(benchmark::State& state, const A& a, const B& b) {
+  a();
+  b();
+  std::vector<double> ta, tb;
+  for (auto _ : state) {
+    double t0 = thread_seconds();
+    a();
+    benchmark::ClobberMemory();
+    double t1 = thread_seconds();
+    ta.push_back(t1 - t0);
+    b();
+    benchmark::ClobberMemory();
+    tb.push_back(thread_seconds() - t1);
+  }
+  return {median(ta), median(tb)};
+}
 
 // Internal steps taken since init() by an adaptive SUNDIALS integrator (CVODE, ARKODE), from
 // its own counters; 0 for any other integrator.

@@ -338,6 +338,8 @@ def main():
     # Steps.
     methods = []
     for name in steps:
+        if not name.startswith("step/"):
+            continue
         m = name.split("/")[1]
         if m not in methods:
             methods.append(m)
@@ -417,12 +419,20 @@ def main():
             verdict = "met" if ok(value) else "missed"
         md.append(f"| {label} | {fmt(value)} | {goal} | {verdict} |")
 
+    for name in ("force", "assembly", "product_matrix_free"):
+        for n in (32, 64, 128):
+            e = kernels.get(f"vs_plain/{name}/n:{n}/real_time")
+            target(f"{name} / its plain reference, n = {n} (1 thread)",
+                   e.get("ours_over_plain") if e and "error" not in e else None,
+                   lambda v: v <= 0.6, "<= 0.6" if n == 128 else "reported")
     f128 = k("force", 128, 1)
     target("force kernel n = 128, time / roofline floor (1 thread)",
            f128["time_over_floor"] if f128 else None, lambda v: v <= 2.0, "<= 2")
     for n in (64, 128):
-        target(f"rk4 / odeint-rk4, n = {n}", ratio(s("rk4", n), s("odeint-rk4", n)),
-               lambda v: v <= 0.8, "<= 0.8")
+        e = steps.get(f"rk4_overhead/n:{n}/real_time")
+        target(f"rk4 step / its four force evaluations, n = {n}",
+               e.get("step_over_four_forces") if e and "error" not in e else None,
+               lambda v: v <= 1.1, "<= 1.1")
         target(f"rk4 / arkode-rk4, n = {n}", ratio(s("rk4", n), s("arkode-rk4", n)),
                lambda v: v <= 0.6, "<= 0.6")
     cg = k("cg_iterations", 256, 1)

@@ -2,7 +2,7 @@
 // with masses of their own, springs of mixed laws, stiffnesses and dampers between near
 // pairs, anchors, a sphere, and a particle held at a target (the particle-force extension).
 // K and D against finite differences, the energy's gradient, the matrix-free product, the
-// fixed pattern, the colouring beyond 64 colours, rejected descriptions, momentum, and the
+// fixed pattern, a hub of 70 springs, rejected descriptions, momentum, and the
 // implicit solvers (CG and CVODE's dense, KLU and Krylov paths) on it.
 #include <gtest/gtest.h>
 
@@ -188,9 +188,9 @@ TEST(SpringNetwork, MatrixFreeProductAndRefillKeepTheFixedPattern) {
   EXPECT_EQ(max_abs(Eigen::MatrixXd(K) - Eigen::MatrixXd(K_fresh)), 0.0);
 }
 
-// A star of 70 springs around one particle needs 70 colours, more than one 64-bit mask holds;
-// the force is still the plain sum of the springs' forces.
-TEST(SpringNetwork, ColouringGoesBeyondSixtyFourColours) {
+// A star of 70 springs around one particle: the hub's force is the plain sum of the springs'
+// forces.
+TEST(SpringNetwork, HubOfSeventySpringsSumsTheirForces) {
   constexpr Eigen::Index kLeaves = 70;
   NetworkDescription d;
   d.name = "star";
@@ -203,7 +203,6 @@ TEST(SpringNetwork, ColouringGoesBeyondSixtyFourColours) {
     d.springs.push_back({0, k, Spring{10.0 + static_cast<double>(k), 0.1, 0.9}, 0});
   }
   const SpringNetwork star(Parameters(), d);
-  EXPECT_EQ(star.colours(), static_cast<std::size_t>(kLeaves));
   const Vec x = d.rest_positions;
   std::mt19937 rng(8);
   const Vec v = uniform(x.size(), 1.0, rng);

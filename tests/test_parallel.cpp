@@ -1,5 +1,5 @@
 // The spring-network kernels, on the cloth, on two threads give bitwise the results of one
-// thread (the spring colouring fixes every particle's summation order), with anchors and
+// thread (every particle sums its springs in increasing spring order), with anchors and
 // contact too.
 #include <gtest/gtest.h>
 

@@ -29,6 +29,21 @@ BlockPattern::BlockPattern(Eigen::Index particles,
   for (const auto& [i, j] : pairs)
     pairs_.push_back(
         {block_offsets(i, i), block_offsets(i, j), block_offsets(j, i), block_offsets(j, j)});
+  // Two springs joining the same particles (either way round) share their blocks.
+  std::vector<int> tops;
+  tops.reserve(2 * pairs_.size());
+  for (const Offsets& o : pairs_) {
+    tops.push_back(o.ij[0]);
+    tops.push_back(o.ji[0]);
+  }
+  std::sort(tops.begin(), tops.end());
+  distinct_pairs_ = std::adjacent_find(tops.begin(), tops.end()) == tops.end();
+}
+
+bool BlockPattern::begin_refill(SpMat& m) const {
+  if (distinct_pairs_ && holds_pattern(m)) return true;
+  reset(m);
+  return false;
 }
 
 std::array<int, 3> BlockPattern::block_offsets(Eigen::Index row_particle,

@@ -44,6 +44,33 @@ class BlockPattern {
       }
     }
   }
+  // Prepares m (as reset()) for a refill that writes every pair's blocks: when no two pairs
+  // share a block and m holds the pattern, m is left as it is and the refill overwrites every
+  // value (returns true); else m is zeroed and the pairs' blocks are added (false).
+  bool begin_refill(SpMat& m) const;
+  // Pair `pair`'s block in particle p's block column, (j, i) for p = i and (i, j) for p = j
+  // (j_side): = B with `set`, else += B; B column-major.
+  void add_column_block(SpMat& m, std::size_t pair, bool j_side, const double* B, bool set) const {
+    double* values = m.valuePtr();
+    const Offsets& o = pairs_[pair];
+    const std::array<int, 3>& off = j_side ? o.ij : o.ji;
+    for (int c = 0; c < 3; ++c) {
+      for (int r = 0; r < 3; ++r) {
+        if (set) {
+          values[off[c] + r] = B[3 * c + r];
+        } else {
+          values[off[c] + r] += B[3 * c + r];
+        }
+      }
+    }
+  }
+  // Overwrites the diagonal block of particle p; B column-major.
+  void set_diagonal(SpMat& m, Eigen::Index p, const double* B) const {
+    double* values = m.valuePtr();
+    const std::array<int, 3>& o = diagonal_[static_cast<std::size_t>(p)];
+    for (int c = 0; c < 3; ++c)
+      for (int r = 0; r < 3; ++r) values[o[c] + r] = B[3 * c + r];
+  }
   // The diagonal block of particle p.
   void add_diagonal(SpMat& m, Eigen::Index p, const Mat3& B) const {
     double* values = m.valuePtr();
@@ -63,6 +90,7 @@ class BlockPattern {
   SpMat pattern_;
   std::vector<std::array<int, 3>> diagonal_;
   std::vector<Offsets> pairs_;
+  bool distinct_pairs_ = true;  // no two pairs share a block
 };
 
 }  // namespace odestudy

@@ -3,10 +3,13 @@
 #include <fmt/format.h>
 
 #include <algorithm>
-#include <bit>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include "odestudy/problems/network/parallel.hpp"
 
@@ -14,14 +17,116 @@ namespace odestudy {
 
 namespace {
 
-// Below this many springs a kernel runs on one thread: the fork and the barrier between
-// colours (a few microseconds) would cost more than the second core gains.
+// Below this many springs a kernel runs on one thread: the fork and the barrier (a few
+// microseconds) would cost more than the second core gains.
 constexpr std::size_t kParallelSprings = 16384;
 
-// The record's spring with its law folded into k (k() of an absolute-law spring is ks).
-Spring spring_of(double k, double kd, double l0) {
-  return Spring{k, kd, l0, SpringLaw::absolute};
+// One spring's geometry, the quantities its force and Jacobian blocks share (problems/spring.hpp
+// with r = d / L computed as d * (1 / L): one square root and one division a spring).
+struct SpringGeometry {
+  double d[3];  // x_j - x_i
+  double inv_L;
+  double L;
+  double r[3];  // d / L
+  SpringGeometry(const double* xi, const double* xj) {
+    for (int c = 0; c < 3; ++c) d[c] = xj[c] - xi[c];
+    L = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    inv_L = 1.0 / L;
+    for (int c = 0; c < 3; ++c) r[c] = d[c] * inv_L;
+  }
+};
+
+// Springs in chunks of kChunk: computed into a buffer, then added to their particles in order.
+constexpr std::size_t kChunk = 64;
+
+// Two doubles in the lanes of one SSE2 register (every x86-64 processor has them), with the
+// compilers' vector arithmetic: correctly rounded like the scalar operations, so a spring
+// computed in a lane gives bitwise what it gives alone.
+#if defined(__SSE2__)
+#define ODESTUDY_LANES 1
+using Lanes = __m128d;
+Lanes lanes(double a, double b) {
+  return _mm_set_pd(b, a);
 }
+Lanes load(const double* a) {
+  return _mm_loadu_pd(a);
+}
+void store(Lanes v, double* a, double* b) {
+  _mm_storel_pd(a, v);
+  _mm_storeh_pd(b, v);
+}
+Lanes sqrt_of(Lanes a) {
+  return _mm_sqrt_pd(a);
+}
+Lanes one(Lanes) {
+  return _mm_set1_pd(1.0);
+}
+#else
+#define ODESTUDY_LANES 0
+#endif
+double sqrt_of(double a) {
+  return std::sqrt(a);
+}
+double one(double) {
+  return 1.0;
+}
+
+// A spring's force on i from d = x_j - x_i and u = v_j - v_i, one spring (double) or two
+// (Lanes): f_i = (k (L - l0) + kd (u . r)) r, r = d * (1 / L).
+template <class T>
+void spring_force_of(const T* d, const T* u, T k, T kd, T l0, T* f) {
+  const T L = sqrt_of(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+  const T inv_L = one(L) / L;
+  const T r[3] = {d[0] * inv_L, d[1] * inv_L, d[2] * inv_L};
+  const T c = k * (L - l0) + kd * (u[0] * r[0] + u[1] * r[1] + u[2] * r[2]);
+  for (int q = 0; q < 3; ++q) f[q] = c * r[q];
+}
+
+double dot3(const double* a, const double* b) {
+  return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+
+// K_ij = a I + b r r^T + e r w^T of a spring and its damper's position term:
+//   spring  k [ t (I - r r^T) + r r^T ] = k t I + k (1 - t) r r^T,  t = 1 - l0 / L (clamped at 0
+//           for `definite`)
+//   damper  kd / L [ r u^T P + (u . r) P ] = e (u . r) I - e (u . r) r r^T + e r w^T,
+//           e = kd / L, w = u - (u . r) r  (P = I - r r^T; only for Stiffness::exact)
+struct PairBlock {
+  double a = 0.0, b = 0.0, e = 0.0;
+  double w[3] = {0.0, 0.0, 0.0};
+  PairBlock(const SpringGeometry& g, double k, double kd, double l0, const double* vi,
+            const double* vj, Stiffness kind) {
+    double t = 1.0 - l0 * g.inv_L;
+    if (kind == Stiffness::spring_definite && t < 0.0) t = 0.0;
+    a = k * t;
+    b = k * (1.0 - t);
+    if (kind == Stiffness::exact && kd > 0.0) {
+      double u[3];
+      for (int c = 0; c < 3; ++c) u[c] = vj[c] - vi[c];
+      e = kd * g.inv_L;
+      const double ur = dot3(u, g.r);
+      for (int c = 0; c < 3; ++c) w[c] = u[c] - ur * g.r[c];
+      a += e * ur;
+      b -= e * ur;
+    }
+  }
+  // B column-major into out[9].
+  void write(const SpringGeometry& g, double* out) const {
+    for (int c = 0; c < 3; ++c) {
+      // b (r_r r_c): exactly symmetric.
+      for (int r = 0; r < 3; ++r) out[3 * c + r] = b * (g.r[r] * g.r[c]) + (r == c ? a : 0.0);
+    }
+    if (e == 0.0) return;
+    for (int c = 0; c < 3; ++c) {
+      for (int r = 0; r < 3; ++r) out[3 * c + r] += e * g.r[r] * w[c];
+    }
+  }
+  // B q into out[3].
+  void apply(const SpringGeometry& g, const double* q, double* out) const {
+    const double rq = e == 0.0 ? b * dot3(g.r, q) : b * dot3(g.r, q) + e * dot3(w, q);
+    for (int c = 0; c < 3; ++c) out[c] = a * q[c] + rq * g.r[c];
+  }
+};
 
 using Vec3Map = Eigen::Map<Vec3>;
 using CVec3Map = Eigen::Map<const Vec3>;
@@ -105,10 +210,10 @@ SpringNetwork::SpringNetwork(Parameters p, NetworkDescription d)
   damped_ = std::any_of(d_.springs.begin(), d_.springs.end(),
                         [](const NetworkSpring& s) { return s.spring.kd > 0.0; });
   pack_springs();
-  // The pattern's pairs in the kernels' order, so that packed spring s is pair s.
+  // The pattern's pairs in list order: spring s is pair s.
   std::vector<std::pair<Eigen::Index, Eigen::Index>> pairs;
-  pairs.reserve(packed_.size());
-  for (const PackedSpring& s : packed_) pairs.emplace_back(s.i, s.j);
+  pairs.reserve(d_.springs.size());
+  for (const NetworkSpring& s : d_.springs) pairs.emplace_back(s.i, s.j);
   pattern_ = BlockPattern(n, pairs);
   constraints_ = NetworkConstraints(d_.links, std::move(particle_inverse_mass), d_.pinned,
                                     d_.initial_positions, d_.obstacle, d_.length_scale);
@@ -131,55 +236,87 @@ void SpringNetwork::add_particle_force(std::shared_ptr<const ParticleForce> forc
 }
 
 void SpringNetwork::pack_springs() {
-  // Greedy colouring in list order: each spring takes the lowest colour neither of its
-  // particles has yet. A particle of degree d has at most d colours, so a spring finds one
-  // below deg(i) + deg(j) - 1 < 2 max_degree: each particle keeps that many bits.
-  using Mask = std::uint64_t;
+  const std::size_t springs = d_.springs.size();
+  if (springs > std::numeric_limits<std::uint32_t>::max() / 2)
+    throw std::invalid_argument(
+        fmt::format("spring network '{}': more springs than 32-bit indices hold", d_.name));
+  KernelSprings& ks = kernel_springs_;
+  for (auto* a : {&ks.i, &ks.j}) a->resize(springs);
+  for (auto* a : {&ks.k, &ks.kd, &ks.l0}) a->resize(springs);
   const auto n = static_cast<std::size_t>(particles());
-  std::vector<std::size_t> degree(n, 0);
-  for (const NetworkSpring& s : d_.springs) {
-    ++degree[static_cast<std::size_t>(s.i)];
-    ++degree[static_cast<std::size_t>(s.j)];
-  }
-  const std::size_t max_degree = *std::max_element(degree.begin(), degree.end());
-  const std::size_t words = (2 * max_degree + 63) / 64;
-  std::vector<Mask> used(n * words, 0);
-  std::vector<std::size_t> colour(d_.springs.size());
-  std::size_t colours = 0;
-  for (std::size_t s = 0; s < d_.springs.size(); ++s) {
-    Mask* a = &used[static_cast<std::size_t>(d_.springs[s].i) * words];
-    Mask* b = &used[static_cast<std::size_t>(d_.springs[s].j) * words];
-    std::size_t w = 0;
-    while (~(a[w] | b[w]) == 0) ++w;  // a free bit exists below 2 max_degree
-    const auto bit = static_cast<std::size_t>(std::countr_one(a[w] | b[w]));
-    a[w] |= Mask{1} << bit;
-    b[w] |= Mask{1} << bit;
-    colour[s] = 64 * w + bit;
-    colours = std::max(colours, colour[s] + 1);
-  }
-  // Counting sort by colour, stable: list order within a colour.
-  colour_begin_.assign(colours + 1, 0);
-  for (std::size_t c : colour) ++colour_begin_[c + 1];
-  for (std::size_t c = 0; c < colours; ++c) colour_begin_[c + 1] += colour_begin_[c];
-  std::vector<std::size_t> next(colour_begin_.begin(), colour_begin_.end() - 1);
-  packed_.resize(d_.springs.size());
-  for (std::size_t s = 0; s < d_.springs.size(); ++s) {
+  incident_begin_.assign(n + 1, 0);
+  for (std::size_t s = 0; s < springs; ++s) {
     const NetworkSpring& ns = d_.springs[s];
-    packed_[next[colour[s]]++] = {static_cast<std::int32_t>(ns.i), static_cast<std::int32_t>(ns.j),
-                                  ns.spring.k(), ns.spring.kd, ns.spring.l0};
+    ks.i[s] = static_cast<std::int32_t>(ns.i);
+    ks.j[s] = static_cast<std::int32_t>(ns.j);
+    ks.k[s] = ns.spring.k();
+    ks.kd[s] = ns.spring.kd;
+    ks.l0[s] = ns.spring.l0;
+    ++incident_begin_[static_cast<std::size_t>(ns.i) + 1];
+    ++incident_begin_[static_cast<std::size_t>(ns.j) + 1];
   }
+  for (std::size_t p = 0; p < n; ++p) incident_begin_[p + 1] += incident_begin_[p];
+  std::vector<std::size_t> next(incident_begin_.begin(), incident_begin_.end() - 1);
+  incident_.resize(2 * springs);
+  for (std::size_t s = 0; s < springs; ++s) {
+    incident_[next[static_cast<std::size_t>(ks.i[s])]++] = static_cast<std::uint32_t>(2 * s);
+    incident_[next[static_cast<std::size_t>(ks.j[s])]++] = static_cast<std::uint32_t>(2 * s + 1);
+  }
+  scratch_.resize(3 * springs);
 }
 
-template <class Body>
-void SpringNetwork::for_each_spring(const Body& body) const {
+bool SpringNetwork::parallel() const {
+  return kernel_threads() > 1 && kernel_springs_.i.size() >= kParallelSprings;
+}
+
+template <int Width, bool Stored, class Compute, class Apply>
+void SpringNetwork::for_each_spring(const Compute& compute, const Apply& apply) const {
+  const std::int32_t* is = kernel_springs_.i.data();
+  const std::int32_t* js = kernel_springs_.j.data();
+  const std::size_t springs = kernel_springs_.i.size();
+  if (!parallel()) {
+    double out[Width * kChunk];
+    for (std::size_t b = 0; b < springs; b += kChunk) {
+      const std::size_t e = std::min(b + kChunk, springs);
+      compute(b, e, out);
+      for (std::size_t s = b; s < e; ++s) {
+        apply(is[s], s, out + Width * (s - b), false);
+        apply(js[s], s, out + Width * (s - b), true);
+      }
+    }
+    return;
+  }
+  static_assert(!Stored || Width <= 3, "scratch_ holds 3 numbers a spring");
   [[maybe_unused]] const int threads = kernel_threads();
-#pragma omp parallel num_threads(threads) if (threads > 1 && packed_.size() >= kParallelSprings)
-  for (std::size_t c = 0; c + 1 < colour_begin_.size(); ++c) {
-    const auto begin = static_cast<std::ptrdiff_t>(colour_begin_[c]);
-    const auto end = static_cast<std::ptrdiff_t>(colour_begin_[c + 1]);
-    // The barrier at the end of the loop keeps colours apart.
+  const std::size_t* begin = incident_begin_.data();
+  const std::uint32_t* incident = incident_.data();
+  double* scratch = scratch_.data();
+  const auto n = static_cast<std::ptrdiff_t>(particles());
+  const auto chunks = static_cast<std::ptrdiff_t>((springs + kChunk - 1) / kChunk);
+#pragma omp parallel num_threads(threads)
+  {
+    if constexpr (Stored) {
 #pragma omp for schedule(static)
-    for (std::ptrdiff_t s = begin; s < end; ++s) body(static_cast<std::size_t>(s));
+      for (std::ptrdiff_t c = 0; c < chunks; ++c) {
+        const std::size_t b = static_cast<std::size_t>(c) * kChunk;
+        compute(b, std::min(b + kChunk, springs), scratch + Width * b);
+      }
+      // The barrier at the end of the loop: every spring's result is there.
+    }
+#pragma omp for schedule(static)
+    for (std::ptrdiff_t p = 0; p < n; ++p) {
+      for (std::size_t e = begin[p]; e < begin[p + 1]; ++e) {
+        const std::size_t s = incident[e] >> 1;
+        const bool j_side = (incident[e] & 1U) != 0;
+        if constexpr (Stored) {
+          apply(static_cast<std::int32_t>(p), s, scratch + Width * s, j_side);
+        } else {
+          double out[Width];
+          compute(s, s + 1, out);
+          apply(static_cast<std::int32_t>(p), s, out, j_side);
+        }
+      }
+    }
   }
 }
 
@@ -187,8 +324,7 @@ template <class Body>
 void SpringNetwork::for_each_particle(const Body& body) const {
   [[maybe_unused]] const int threads = kernel_threads();
   const Eigen::Index n = particles();
-#pragma omp parallel for schedule(static) \
-    num_threads(threads) if (threads > 1 && packed_.size() >= kParallelSprings)
+#pragma omp parallel for schedule(static) num_threads(threads) if (parallel())
   for (Eigen::Index p = 0; p < n; ++p) body(p);
 }
 
@@ -198,16 +334,54 @@ void SpringNetwork::eval_force(double t, CRef x, CRef v, VRef f) const {
   double* fs = f.data();
   const double* m = d_.masses.data();
   const double g = d_.g;
+  const KernelSprings& ks = kernel_springs_;
+  const std::int32_t* is = ks.i.data();
+  const std::int32_t* js = ks.j.data();
+  const double* k = ks.k.data();
+  const double* kd = ks.kd.data();
+  const double* l0 = ks.l0.data();
   for_each_particle([&](Eigen::Index p) { Vec3Map(fs + 3 * p) = Vec3(0.0, 0.0, -m[p] * g); });
-  for_each_spring([&](std::size_t k) {
-    const PackedSpring& s = packed_[k];
-    // The notes' spring-damper force on i; the force on j is its negative.
-    const Vec3 fi =
-        spring_force(spring_of(s.k, s.kd, s.l0), CVec3Map(xs + 3 * s.i), CVec3Map(xs + 3 * s.j),
-                     CVec3Map(vs + 3 * s.i), CVec3Map(vs + 3 * s.j));
-    Vec3Map(fs + 3 * s.i) += fi;
-    Vec3Map(fs + 3 * s.j) -= fi;
-  });
+  for_each_spring<3, true>(
+      [&](std::size_t begin, std::size_t end, double* out) {
+        // The notes' spring-damper force on i, (k (L - l0) + kd (u . r)) r with u = v_j - v_i;
+        // the force on j is its negative. Two springs at a time in the lanes of one register
+        // where there are, the same operations in the same order as one at a time.
+        std::size_t s = begin;
+#if ODESTUDY_LANES
+        for (; s + 1 < end; s += 2) {
+          const std::int32_t* i = is + s;
+          const std::int32_t* j = js + s;
+          Lanes d[3], u[3];
+          for (int c = 0; c < 3; ++c) {
+            d[c] = lanes(xs[3 * j[0] + c], xs[3 * j[1] + c]) -
+                   lanes(xs[3 * i[0] + c], xs[3 * i[1] + c]);
+            u[c] = lanes(vs[3 * j[0] + c], vs[3 * j[1] + c]) -
+                   lanes(vs[3 * i[0] + c], vs[3 * i[1] + c]);
+          }
+          Lanes fi[3];
+          spring_force_of(d, u, load(k + s), load(kd + s), load(l0 + s), fi);
+          for (int c = 0; c < 3; ++c)
+            store(fi[c], out + 3 * (s - begin) + c, out + 3 * (s + 1 - begin) + c);
+        }
+#endif
+        for (; s < end; ++s) {
+          const double* xi = xs + 3 * is[s];
+          const double* xj = xs + 3 * js[s];
+          const double* vi = vs + 3 * is[s];
+          const double* vj = vs + 3 * js[s];
+          const double d[3] = {xj[0] - xi[0], xj[1] - xi[1], xj[2] - xi[2]};
+          const double u[3] = {vj[0] - vi[0], vj[1] - vi[1], vj[2] - vi[2]};
+          spring_force_of(d, u, k[s], kd[s], l0[s], out + 3 * (s - begin));
+        }
+      },
+      [&](std::int32_t p, std::size_t /*s*/, const double* fi, bool j_side) {
+        double* fp = fs + 3 * p;
+        if (j_side) {
+          for (int q = 0; q < 3; ++q) fp[q] -= fi[q];
+        } else {
+          for (int q = 0; q < 3; ++q) fp[q] += fi[q];
+        }
+      });
   if (particle_terms()) {
     const double* rest = d_.rest_positions.data();
     const double anchor_ks = d_.anchor_ks;
@@ -225,16 +399,6 @@ void SpringNetwork::eval_force(double t, CRef x, CRef v, VRef f) const {
   for (const auto& force : particle_forces_) force->add_force(t, x, v, f);
 }
 
-Mat3 SpringNetwork::pair_stiffness(const PackedSpring& s, CRef x, CRef v, Stiffness kind) const {
-  const Spring spring = spring_of(s.k, s.kd, s.l0);
-  const Vec3 xi = x.segment<3>(3 * s.i);
-  const Vec3 xj = x.segment<3>(3 * s.j);
-  Mat3 B = spring_stiffness_block(spring, xi, xj, kind == Stiffness::spring_definite);
-  if (kind == Stiffness::exact && s.kd > 0.0)
-    B += damper_position_block(spring, xi, xj, v.segment<3>(3 * s.i), v.segment<3>(3 * s.j));
-  return B;
-}
-
 bool SpringNetwork::particle_stiffness(Eigen::Index p, CRef x, Stiffness kind, Mat3& B) const {
   // d/dx of -anchor_ks (x - x_rest) is -anchor_ks I.
   B = -d_.anchor_ks * Mat3::Identity();
@@ -249,15 +413,44 @@ bool SpringNetwork::particle_stiffness(Eigen::Index p, CRef x, Stiffness kind, M
 
 void SpringNetwork::eval_force_jacobians(double t, CRef x, CRef v, SpMat* K, SpMat* D,
                                          Stiffness kind) const {
-  if (K != nullptr) pattern_.reset(*K);
-  if (D != nullptr) pattern_.reset(*D);
-  for_each_spring([&](std::size_t k) {
-    const PackedSpring& s = packed_[k];
-    if (K != nullptr) pattern_.add_pair(*K, k, pair_stiffness(s, x, v, kind));
-    if (D != nullptr && s.kd > 0.0)
-      pattern_.add_pair(*D, k,
-                        damper_velocity_block(spring_of(s.k, s.kd, s.l0), x.segment<3>(3 * s.i),
-                                              x.segment<3>(3 * s.j)));
+  const double* xs = x.data();
+  const double* vs = v.data();
+  const KernelSprings& ks = kernel_springs_;
+  // Owner computes, by block columns (the storage order of K and D): particle p writes its
+  // diagonal block -sum of its springs' K_ij (in increasing spring order) and each spring's
+  // block in its column, so that K and D are written once, front to back, on any number of
+  // threads. Each spring's blocks are computed by both its particles, arithmetic being cheaper
+  // than the memory traffic it saves. An undamped network's D stays zero.
+  const bool damped = damped_ && D != nullptr;
+  const bool set_K = K != nullptr && pattern_.begin_refill(*K);
+  const bool set_D = damped && pattern_.begin_refill(*D);
+  if (D != nullptr && !damped) pattern_.reset(*D);
+  const std::size_t* begin = incident_begin_.data();
+  const std::uint32_t* incident = incident_.data();
+  for_each_particle([&](Eigen::Index p) {
+    double K_pp[9] = {}, D_pp[9] = {};
+    for (std::size_t e = begin[p]; e < begin[p + 1]; ++e) {
+      const std::size_t s = incident[e] >> 1;
+      const bool j_side = (incident[e] & 1U) != 0;
+      const std::int32_t i = ks.i[s];
+      const std::int32_t j = ks.j[s];
+      const SpringGeometry geo(xs + 3 * i, xs + 3 * j);
+      double B[9];
+      if (K != nullptr) {
+        PairBlock(geo, ks.k[s], ks.kd[s], ks.l0[s], vs + 3 * i, vs + 3 * j, kind).write(geo, B);
+        for (int q = 0; q < 9; ++q) K_pp[q] -= B[q];
+        pattern_.add_column_block(*K, s, j_side, B, set_K);
+      }
+      if (damped && (set_D || ks.kd[s] > 0.0)) {
+        // D_ij = kd r r^T
+        for (int c = 0; c < 3; ++c)
+          for (int r = 0; r < 3; ++r) B[3 * c + r] = ks.kd[s] * (geo.r[r] * geo.r[c]);
+        for (int q = 0; q < 9; ++q) D_pp[q] -= B[q];
+        pattern_.add_column_block(*D, s, j_side, B, set_D);
+      }
+    }
+    if (K != nullptr) pattern_.set_diagonal(*K, p, K_pp);
+    if (damped) pattern_.set_diagonal(*D, p, D_pp);
   });
   if (K != nullptr && particle_terms()) {
     for_each_particle([&](Eigen::Index p) {
@@ -272,17 +465,33 @@ void SpringNetwork::eval_force_jacobians(double t, CRef x, CRef v, SpMat* K, SpM
 
 void SpringNetwork::apply_stiffness(double t, CRef x, CRef v, Stiffness kind, CRef p,
                                     VRef out) const {
+  const double* xs = x.data();
+  const double* vs = v.data();
   const double* ps = p.data();
   double* os = out.data();
+  const KernelSprings& ks = kernel_springs_;
   for_each_particle([&](Eigen::Index q) { Vec3Map(os + 3 * q).setZero(); });
-  for_each_spring([&](std::size_t k) {
-    const PackedSpring& s = packed_[k];
-    // K_ii p_i + K_ij p_j = B (p_j - p_i) on i, and the negative on j.
-    const Vec3 d =
-        pair_stiffness(s, x, v, kind) * (CVec3Map(ps + 3 * s.j) - CVec3Map(ps + 3 * s.i));
-    Vec3Map(os + 3 * s.i) += d;
-    Vec3Map(os + 3 * s.j) -= d;
-  });
+  for_each_spring<3, true>(
+      [&](std::size_t begin, std::size_t end, double* out) {
+        for (std::size_t s = begin; s < end; ++s) {
+          // K_ii p_i + K_ij p_j = B (p_j - p_i) on i, and the negative on j.
+          const std::int32_t i = ks.i[s];
+          const std::int32_t j = ks.j[s];
+          const SpringGeometry geo(xs + 3 * i, xs + 3 * j);
+          const double q[3] = {ps[3 * j] - ps[3 * i], ps[3 * j + 1] - ps[3 * i + 1],
+                               ps[3 * j + 2] - ps[3 * i + 2]};
+          PairBlock(geo, ks.k[s], ks.kd[s], ks.l0[s], vs + 3 * i, vs + 3 * j, kind)
+              .apply(geo, q, out + 3 * (s - begin));
+        }
+      },
+      [&](std::int32_t q, std::size_t /*s*/, const double* d, bool j_side) {
+        double* o = os + 3 * q;
+        if (j_side) {
+          for (int c = 0; c < 3; ++c) o[c] -= d[c];
+        } else {
+          for (int c = 0; c < 3; ++c) o[c] += d[c];
+        }
+      });
   if (particle_terms()) {
     for_each_particle([&](Eigen::Index q) {
       Mat3 B;

@@ -28,13 +28,18 @@
 // share one block pattern built at construction (block_pattern.hpp): a 3x3 block per particle
 // and a pair of blocks per spring, whatever the state.
 //
-// The kernels (force, K and D assembly, matrix-free K p) visit the springs in colours: a
-// greedy colouring of the spring list such that no two springs of one colour share a
-// particle. Within a colour the springs are independent, so OpenMP threads split a colour
-// between them without atomics, and every particle receives its springs' contributions in
-// the same order (colour by colour, list order within a colour) whatever the number of
-// threads: the results are bitwise identical to the serial ones. The springs are stored for
-// this traversal as 32-byte records (two particle indices, k, kd, l0) in colour order.
+// The kernels (force, K and D assembly, matrix-free K p) visit the springs in the
+// description's order (the mesh order: on the cloth, neighbours in the grid are neighbours in
+// the list), stored for them as structure-of-arrays (32-bit endpoints, k, kd, l0), each spring's
+// quantities computed once from one square root and one division (r = d / L as d * (1 / L)).
+// On one thread a spring's result goes straight to its two particles. On more threads
+// (above a size threshold) the springs' results are first written per spring, then every
+// particle sums those of its incident springs in increasing spring order (owner computes); the
+// assembly recomputes them per particle instead of storing 18 numbers a spring. Either way
+// every particle receives the same contributions in the same order, so the results are bitwise
+// identical on any number of threads (given the same per-spring arithmetic: no FMA contraction
+// that differs between the two loops, which the default x86-64 build cannot emit). One thread
+// runs each kernel on one network at a time: the per-spring buffer is the network's own.
 // Particle forces are evaluated after the kernels, on one thread.
 #pragma once
 
@@ -113,6 +118,7 @@ class SpringNetwork : public MechanicalProblem {
 
   Eigen::Index particles() const { return d_.masses.size(); }
   const Vec& masses() const { return d_.masses; }
+  double gravity() const { return d_.g; }
   const std::vector<NetworkSpring>& springs() const { return d_.springs; }
   const std::vector<std::string>& spring_groups() const { return d_.groups; }
   const std::vector<Eigen::Index>& pinned() const { return d_.pinned; }
@@ -121,8 +127,6 @@ class SpringNetwork : public MechanicalProblem {
   double contact_stiffness() const { return d_.contact_stiffness; }
   // The pattern every K and D of this network has.
   const SpMat& stiffness_pattern() const { return pattern_.pattern(); }
-  // The number of spring colours (see the header comment).
-  std::size_t colours() const { return colour_begin_.size() - 1; }
 
  protected:
   void eval_force(double t, CRef x, CRef v, VRef f) const override;
@@ -130,27 +134,27 @@ class SpringNetwork : public MechanicalProblem {
                             Stiffness kind) const override;
 
  private:
-  // A spring as the kernels read it; k = ks / s of its law.
-  struct PackedSpring {
-    std::int32_t i = 0;
-    std::int32_t j = 0;
-    double k = 0.0;
-    double kd = 0.0;
-    double l0 = 0.0;
+  // The springs as the kernels read them, in list order; k = ks / s of the law.
+  struct KernelSprings {
+    std::vector<std::int32_t> i, j;
+    std::vector<double> k, kd, l0;
   };
-  // body(s) for every packed spring s, colour after colour, a colour split between threads.
-  template <class Body>
-  void for_each_spring(const Body& body) const;
+  // compute(s, out) writes spring s's Width numbers; apply(p, in, j_side) adds them to
+  // particle p (j_side: p is the spring's j). On one thread spring by spring; on more, Stored:
+  // all springs into scratch_ then every particle over its incident springs in order, else
+  // every particle recomputing its incident springs (see the header comment).
+  template <int Width, bool Stored, class Compute, class Apply>
+  void for_each_spring(const Compute& compute, const Apply& apply) const;
   // body(p) for every particle p, split between threads.
   template <class Body>
   void for_each_particle(const Body& body) const;
-  // Greedy colouring of the springs into packed_ and colour_begin_.
+  // Will the kernels run on more than one thread?
+  bool parallel() const;
+  // The kernels' spring arrays and each particle's incident springs.
   void pack_springs();
   // Do anchors or contact act (the per-particle terms of the kernels)?
   bool particle_terms() const { return d_.anchor_ks != 0.0 || d_.obstacle.active(); }
 
-  // K_ij of packed spring s for the requested kind.
-  Mat3 pair_stiffness(const PackedSpring& s, CRef x, CRef v, Stiffness kind) const;
   // The diagonal block of particle p from anchors and contact; false if it is zero.
   bool particle_stiffness(Eigen::Index p, CRef x, Stiffness kind, Mat3& B) const;
 
@@ -159,9 +163,13 @@ class SpringNetwork : public MechanicalProblem {
   // The common mass when all particles have the same one: the kinetic energy is then
   // m |v|^2 / 2, one product of the sum of squares.
   std::optional<double> uniform_mass_;
-  bool damped_ = false;                    // has a spring kd > 0
-  std::vector<PackedSpring> packed_;       // in colour order
-  std::vector<std::size_t> colour_begin_;  // colour c is packed_[colour_begin_[c] .. [c + 1])
+  bool damped_ = false;  // has a spring kd > 0
+  KernelSprings kernel_springs_;
+  // Particle p's springs are incident_[incident_begin_[p] .. [p + 1]), in increasing order,
+  // each as 2 s + (p is its j).
+  std::vector<std::size_t> incident_begin_;
+  std::vector<std::uint32_t> incident_;
+  mutable std::vector<double> scratch_;  // 3 per spring: the parallel force and product
   BlockPattern pattern_;
   NetworkConstraints constraints_;
   std::vector<std::shared_ptr<const ParticleForce>> particle_forces_;
