@@ -175,9 +175,12 @@ long adaptive_internal_steps(const Integrator& integrator) {
 }
 
 int run_benchmarks(int argc, char** argv) {
+  use_passive_waiting(argv);  // as the command line does (parallel.hpp)
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
   const Machine& m = machine();
+  const char* policy = std::getenv("OMP_WAIT_POLICY");
+  benchmark::AddCustomContext("omp_wait_policy", policy != nullptr ? policy : "unset");
   benchmark::AddCustomContext("triad_bytes_per_s_1thread", std::to_string(m.bandwidth[1]));
   benchmark::AddCustomContext("triad_bytes_per_s_2threads", std::to_string(m.bandwidth[2]));
   benchmark::AddCustomContext("multiply_add_flops_per_s", std::to_string(m.flops));

@@ -318,6 +318,21 @@ def main():
             row.append(fmt(s))
         md.append(f"| {name} | " + " | ".join(row) + " |")
     md.append("")
+    loaded = medians(load(os.path.join(data, "bench_kernels_loaded.json")))
+    if loaded:
+        md.append("Under load (`nproc` busy loops on every core, scripts/bench.sh), time on 2 "
+                  "threads / time on 1 thread (target <= 1: two threads never slower):\n")
+        md.append("| kernel | n = 32 | n = 64 | n = 128 |")
+        md.append("| --- | --- | --- | --- |")
+        for name in ("force", "assembly", "product_matrix_free", "cg_iterations"):
+            row = []
+            for n in (32, 64, 128):
+                a = loaded.get(f"{name}/n:{n}/threads:1/real_time")
+                b = loaded.get(f"{name}/n:{n}/threads:2/real_time")
+                ok = a and b and "error" not in a and "error" not in b
+                row.append(fmt(b["seconds"] / a["seconds"]) if ok else "-")
+            md.append(f"| {name} | " + " | ".join(row) + " |")
+        md.append("")
 
     if plt:
         fig, ax = plt.subplots(figsize=(7, 4))

@@ -45,6 +45,24 @@ run() {  # run NAME ARGS...: bin/NAME -> data/NAME.json (complete or absent)
 }
 
 run bench_kernels --benchmark_min_time="$min_time"
+# The same kernels on 1 and 2 threads while `nproc` busy loops compete for every core (the
+# issue: --threads 2 must not be slower than --threads 1 under load): ratios only, the
+# absolute times of a loaded run mean nothing. The loops are killed however the run ends.
+busy=()
+stop_busy() { for p in "${busy[@]}"; do kill "$p" 2>/dev/null || true; done; busy=(); }
+trap stop_busy EXIT
+for _ in $(seq "$(nproc)"); do
+  (while :; do :; done) &
+  busy+=("$!")
+done
+tmp="$(mktemp "$data/.bench_kernels_loaded.XXXXXX")"
+echo "== bench_kernels under load ($(nproc) busy loops)" >&2
+"$bin/bench_kernels" --benchmark_filter='^(force|assembly|product_matrix_free|cg_iterations)/n:(32|64|128)/' \
+  --benchmark_format=console --benchmark_out_format=json --benchmark_out="$tmp" \
+  --benchmark_repetitions="$reps" --benchmark_report_aggregates_only=true \
+  --benchmark_min_time="$min_time" >&2
+stop_busy
+mv "$tmp" "$data/bench_kernels_loaded.json"
 run bench_steps --benchmark_min_time="$(python3 -c "print($min_time / 2)")"
 # Work-precision (a plain program, not a Google Benchmark registration loop): its own
 # repetitions (median of 3 after a warm-up); --quick runs its --smoke sweep instead.

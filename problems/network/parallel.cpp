@@ -3,6 +3,11 @@
 #include <Eigen/Core>
 
 #include <algorithm>
+#include <cstdlib>
+
+#if defined(__linux__)
+#include <unistd.h>
+#endif
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -22,6 +27,17 @@ int& threads() {
 
 int kernel_threads() {
   return threads();
+}
+
+void use_passive_waiting(char** argv) {
+#if defined(_OPENMP) && defined(__linux__)
+  if (std::getenv("OMP_WAIT_POLICY") != nullptr) return;
+  if (setenv("OMP_WAIT_POLICY", "passive", 1) != 0) return;
+  execv("/proc/self/exe", argv);
+  unsetenv("OMP_WAIT_POLICY");  // execv failed: go on as we were
+#else
+  (void)argv;
+#endif
 }
 
 void set_kernel_threads(int count) {

@@ -269,7 +269,7 @@ bool SpringNetwork::parallel() const {
   return kernel_threads() > 1 && kernel_springs_.i.size() >= kParallelSprings;
 }
 
-template <int Width, bool Stored, class Compute, class Apply>
+template <int Width, class Compute, class Apply>
 void SpringNetwork::for_each_spring(const Compute& compute, const Apply& apply) const {
   const std::int32_t* is = kernel_springs_.i.data();
   const std::int32_t* js = kernel_springs_.j.data();
@@ -286,7 +286,7 @@ void SpringNetwork::for_each_spring(const Compute& compute, const Apply& apply) 
     }
     return;
   }
-  static_assert(!Stored || Width <= 3, "scratch_ holds 3 numbers a spring");
+  static_assert(Width <= 3, "scratch_ holds 3 numbers a spring");
   [[maybe_unused]] const int threads = kernel_threads();
   const std::size_t* begin = incident_begin_.data();
   const std::uint32_t* incident = incident_.data();
@@ -295,26 +295,18 @@ void SpringNetwork::for_each_spring(const Compute& compute, const Apply& apply) 
   const auto chunks = static_cast<std::ptrdiff_t>((springs + kChunk - 1) / kChunk);
 #pragma omp parallel num_threads(threads)
   {
-    if constexpr (Stored) {
 #pragma omp for schedule(static)
-      for (std::ptrdiff_t c = 0; c < chunks; ++c) {
-        const std::size_t b = static_cast<std::size_t>(c) * kChunk;
-        compute(b, std::min(b + kChunk, springs), scratch + Width * b);
-      }
-      // The barrier at the end of the loop: every spring's result is there.
+    for (std::ptrdiff_t c = 0; c < chunks; ++c) {
+      const std::size_t b = static_cast<std::size_t>(c) * kChunk;
+      compute(b, std::min(b + kChunk, springs), scratch + Width * b);
     }
+    // The barrier at the end of the loop: every spring's result is there.
 #pragma omp for schedule(static)
     for (std::ptrdiff_t p = 0; p < n; ++p) {
       for (std::size_t e = begin[p]; e < begin[p + 1]; ++e) {
         const std::size_t s = incident[e] >> 1;
         const bool j_side = (incident[e] & 1U) != 0;
-        if constexpr (Stored) {
-          apply(static_cast<std::int32_t>(p), s, scratch + Width * s, j_side);
-        } else {
-          double out[Width];
-          compute(s, s + 1, out);
-          apply(static_cast<std::int32_t>(p), s, out, j_side);
-        }
+        apply(static_cast<std::int32_t>(p), s, scratch + Width * s, j_side);
       }
     }
   }
@@ -341,7 +333,7 @@ void SpringNetwork::eval_force(double t, CRef x, CRef v, VRef f) const {
   const double* kd = ks.kd.data();
   const double* l0 = ks.l0.data();
   for_each_particle([&](Eigen::Index p) { Vec3Map(fs + 3 * p) = Vec3(0.0, 0.0, -m[p] * g); });
-  for_each_spring<3, true>(
+  for_each_spring<3>(
       [&](std::size_t begin, std::size_t end, double* out) {
         // The notes' spring-damper force on i, (k (L - l0) + kd (u . r)) r with u = v_j - v_i;
         // the force on j is its negative. Two springs at a time in the lanes of one register
@@ -471,7 +463,7 @@ void SpringNetwork::apply_stiffness(double t, CRef x, CRef v, Stiffness kind, CR
   double* os = out.data();
   const KernelSprings& ks = kernel_springs_;
   for_each_particle([&](Eigen::Index q) { Vec3Map(os + 3 * q).setZero(); });
-  for_each_spring<3, true>(
+  for_each_spring<3>(
       [&](std::size_t begin, std::size_t end, double* out) {
         for (std::size_t s = begin; s < end; ++s) {
           // K_ii p_i + K_ij p_j = B (p_j - p_i) on i, and the negative on j.

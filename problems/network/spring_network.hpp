@@ -32,14 +32,17 @@
 // description's order (the mesh order: on the cloth, neighbours in the grid are neighbours in
 // the list), stored for them as structure-of-arrays (32-bit endpoints, k, kd, l0), each spring's
 // quantities computed once from one square root and one division (r = d / L as d * (1 / L)).
-// On one thread a spring's result goes straight to its two particles. On more threads
-// (above a size threshold) the springs' results are first written per spring, then every
-// particle sums those of its incident springs in increasing spring order (owner computes); the
-// assembly recomputes them per particle instead of storing 18 numbers a spring. Either way
+// The force and the product compute the springs in chunks of 64 (the force two springs per
+// SSE2 register); on one thread a spring's result then goes straight to its two particles, on
+// more threads (above a size threshold) every spring's result is written per spring and every
+// particle sums those of its incident springs in increasing spring order (owner computes).
+// The assembly always runs owner-computes by block columns (the storage order of K and D):
+// particle p computes its incident springs' blocks, writes them into its column and its
+// diagonal block once, so K and D are written front to back without zeroing first. Either way
 // every particle receives the same contributions in the same order, so the results are bitwise
-// identical on any number of threads (given the same per-spring arithmetic: no FMA contraction
-// that differs between the two loops, which the default x86-64 build cannot emit). One thread
-// runs each kernel on one network at a time: the per-spring buffer is the network's own.
+// identical on any number of threads (given the same per-spring arithmetic in every loop: no
+// FMA contraction, which the default x86-64 build cannot emit). One thread runs the kernels of
+// one network at a time: the per-spring buffer is the network's own.
 // Particle forces are evaluated after the kernels, on one thread.
 #pragma once
 
@@ -139,11 +142,11 @@ class SpringNetwork : public MechanicalProblem {
     std::vector<std::int32_t> i, j;
     std::vector<double> k, kd, l0;
   };
-  // compute(s, out) writes spring s's Width numbers; apply(p, in, j_side) adds them to
-  // particle p (j_side: p is the spring's j). On one thread spring by spring; on more, Stored:
-  // all springs into scratch_ then every particle over its incident springs in order, else
-  // every particle recomputing its incident springs (see the header comment).
-  template <int Width, bool Stored, class Compute, class Apply>
+  // compute(begin, end, out) writes springs [begin, end)'s Width numbers each; apply(p, s, in,
+  // j_side) adds spring s's to particle p (j_side: p is its j). On one thread chunk by chunk,
+  // on more all springs into scratch_ and then every particle over its incident springs in
+  // order (see the header comment).
+  template <int Width, class Compute, class Apply>
   void for_each_spring(const Compute& compute, const Apply& apply) const;
   // body(p) for every particle p, split between threads.
   template <class Body>
