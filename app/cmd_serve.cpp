@@ -5,6 +5,9 @@
 #include <pthread.h>
 #include <spawn.h>
 #include <sys/prctl.h>
+#include <unistd.h>
+#include <cerrno>
+#include <stdexcept>
 
 #include <atomic>
 #include <csignal>
@@ -20,6 +23,9 @@ extern char** environ;
 namespace odestudy::app {
 
 namespace {
+
+// The stop signal's pipe (see run_serve): a handler can reach only a global.
+int stop_pipe[2] = {-1, -1};
 
 struct ServeFlags {
   std::string port = "8765", host = "127.0.0.1", web = ODESTUDY_SOURCE_DIR "/web";
@@ -69,13 +75,19 @@ int serve(const ServeFlags& f) {
   o.web_dir = f.web;
   check_web(o.web_dir);
 
-  // SIGINT and SIGTERM go to one thread that stops the server (every thread started from here
-  // on inherits the blocked mask).
-  sigset_t stop_signals;
-  sigemptyset(&stop_signals);
-  sigaddset(&stop_signals, SIGINT);
-  sigaddset(&stop_signals, SIGTERM);
-  pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
+  // SIGINT and SIGTERM stop the server: their handler writes a byte into a pipe that one
+  // thread waits on. Not a blocked mask and sigwait(): libraries start threads of their own
+  // before main() (OpenBLAS's pool, which CHOLMOD brings in), and a signal that lands on one of
+  // those, unblocked there, would end the process by its default action.
+  if (::pipe(stop_pipe) != 0) throw std::runtime_error("odestudy serve: pipe() failed");
+  struct sigaction action {};
+  action.sa_handler = [](int) {
+    const char byte = 1;
+    [[maybe_unused]] const ssize_t n = ::write(stop_pipe[1], &byte, 1);
+  };
+  sigemptyset(&action.sa_mask);
+  ::sigaction(SIGINT, &action, nullptr);
+  ::sigaction(SIGTERM, &action, nullptr);
   // The parent's end sends SIGTERM, which stops the server as above.
   if (f.exit_with_parent) ::prctl(PR_SET_PDEATHSIG, SIGTERM);
 
@@ -86,16 +98,16 @@ int serve(const ServeFlags& f) {
   std::fflush(stdout);
   if (f.open) open_browser(url);
 
-  std::atomic<bool> signalled{false};
   std::thread waiter([&] {
-    int sig = 0;
-    sigwait(&stop_signals, &sig);
-    signalled = true;
+    char byte = 0;
+    while (::read(stop_pipe[0], &byte, 1) < 0 && errno == EINTR) {
+    }
     server.stop();
   });
   server.run();
   // run() ends through stop(); should it end otherwise, wake the waiter.
-  if (!signalled) pthread_kill(waiter.native_handle(), SIGTERM);
+  const char byte = 0;
+  [[maybe_unused]] const ssize_t n = ::write(stop_pipe[1], &byte, 1);
   waiter.join();
   std::printf("odestudy serve: stopped\n");
   return 0;

@@ -606,7 +606,9 @@ function showText(f) {
   const c = f.cost;
   if (c.steps > 0) {
     $('r-cost').textContent = `${num(c.rhs_per_step, 3)} force evaluations, ` +
-      `${num(c.cg_per_step, 3)} CG iterations, ${num(c.seconds_per_step * 1e6, 3)} µs ` +
+      `${num(c.cg_per_step, 3)} CG iterations, ` +
+      (c.factorizations_per_step > 0 ? `${num(c.factorizations_per_step, 3)} factorizations, ` : '') +
+      `${num(c.seconds_per_step * 1e6, 3)} µs ` +
       `(${c.steps} steps a frame)`;
   }
   $('r-wall').textContent = f.wall_per_sim_second === null ? '–'

@@ -368,6 +368,7 @@ struct Session::Simulation {
     const StepStats& now = run->progress().totals;
     frame_stats.newton_iterations = now.newton_iterations - stats.newton_iterations;
     frame_stats.linear_iterations = now.linear_iterations - stats.linear_iterations;
+    frame_stats.factorizations = now.factorizations - stats.factorizations;
     if (frame_steps > 0) {
       const double c = frame_compute / static_cast<double>(frame_steps);
       cost_per_step = cost_per_step > 0.0 ? 0.8 * cost_per_step + 0.2 * c : c;
@@ -419,6 +420,7 @@ struct Session::Simulation {
           {"jacobians_per_step", static_cast<double>(frame_evals.jacobian) * per_step},
           {"newton_per_step", static_cast<double>(frame_stats.newton_iterations) * per_step},
           {"cg_per_step", static_cast<double>(frame_stats.linear_iterations) * per_step},
+          {"factorizations_per_step", static_cast<double>(frame_stats.factorizations) * per_step},
           {"seconds_per_step", frame_compute * per_step}}},
         {"wall_per_sim_second", span > 0.0 ? nlohmann::json(wall / span) : nlohmann::json()},
         {"compute_per_sim_second",

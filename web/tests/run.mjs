@@ -292,9 +292,13 @@ const checks = {
     const f1 = await frame(page);
     expect(f1.status === 'ok' && f1.h === sc.dt, `${f1.status} at h = ${f1.h}: ${f1.message}`);
     expect(f1.t > f0.t, `t from ${f0.t} to ${f1.t}`);
-    expect(f1.cost.cg_per_step > 0, 'CG iterations counted');
+    // The linear solves are counted: CG iterations, or the direct solver's factorizations (the
+    // methods' default solver is CHOLMOD, with CG where asked for).
+    const solves = f1.cost.cg_per_step + f1.cost.factorizations_per_step;
+    expect(solves > 0, `linear solves counted: ${JSON.stringify(f1.cost)}`);
     return `h = ${sc.dt}: ok from t = ${f0.t.toFixed(4)} to ${f1.t.toFixed(4)} s, ` +
-      `${f1.cost.cg_per_step.toFixed(1)} CG iterations a step`;
+      `${f1.cost.cg_per_step.toFixed(1)} CG iterations and ` +
+      `${f1.cost.factorizations_per_step.toFixed(2)} factorizations a step`;
   },
 
   async drag({ page }) {
