@@ -10,6 +10,21 @@
 
 namespace odestudy {
 
+namespace {
+
+// A threaded BLAS splits the supernodal updates' sums by its thread count, which depends on the
+// machine and on the process's core binding (one core per MPI rank, two for a plain run): the
+// factor, and every run that uses it, would then differ in the last bits between runs. One BLAS
+// thread makes the factorization the same bits everywhere, as the project's own kernels are on
+// any thread count. Through dlsym: the BLAS may be another than OpenBLAS (then nothing to do).
+void single_threaded_blas() {
+  using SetThreads = void (*)(int);
+  if (void* set = dlsym(RTLD_DEFAULT, "openblas_set_num_threads"))
+    reinterpret_cast<SetThreads>(set)(1);
+}
+
+}  // namespace
+
 struct SparseCholesky::Impl {
   cholmod_common common{};
   cholmod_factor* factor = nullptr;
@@ -21,6 +36,7 @@ struct SparseCholesky::Impl {
   long failed_column = -1;
 
   Impl() {
+    single_threaded_blas();
     cholmod_start(&common);
     common.supernodal = CHOLMOD_SUPERNODAL;
     common.print = 0;  // failures are reported through factorize()'s result
