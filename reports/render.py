@@ -1672,7 +1672,10 @@ def main():
     workers = min(len(makers), len(os.sched_getaffinity(0)))
     if workers > 1:
         order = [makers.index(cloth_page)] + [i for i, m in enumerate(makers) if m != cloth_page]
-        with multiprocessing.get_context("fork").Pool(workers) as pool:
+        # "spawn", not "fork": a forked worker inherits the parent's locks in whatever state its
+        # threads left them (matplotlib's font cache, the pool's own handler threads), and hung
+        # now and then on one of them.
+        with multiprocessing.get_context("spawn").Pool(workers) as pool:
             done = pool.starmap(build_page, [(makers[i], root) for i in order], chunksize=1)
         results = [done[order.index(i)] for i in range(len(makers))]
     else:
