@@ -13,10 +13,7 @@ const ProblemEntry& softbody_entry();
 
 const std::vector<ProblemEntry>& problem_registry() {
   static const std::vector<ProblemEntry> entries = {
-      exponential_decay_entry(),
-      rotating_field_entry(),
-      damped_spring_entry(),
-      cloth_entry(),
+      exponential_decay_entry(), rotating_field_entry(), damped_spring_entry(), cloth_entry(),
       softbody_entry(),
   };
   return entries;
