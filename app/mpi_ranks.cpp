@@ -170,7 +170,12 @@ class ComputeThread {
     sigaddset(&block, SIGINT);
     sigaddset(&block, SIGTERM);
     ::pthread_sigmask(SIG_BLOCK, &block, &old);
-    thread_ = std::thread([state = state_] { state->loop(); });
+    thread_ = std::thread([state = state_] {
+      // Named, so that a debugger or a test sees which thread runs the jobs (its processor time
+      // is the jobs' alone: start-up and polling run on the main thread).
+      ::pthread_setname_np(::pthread_self(), "odestudy-jobs");
+      state->loop();
+    });
     ::pthread_sigmask(SIG_SETMASK, &old, nullptr);
   }
   ~ComputeThread() {

@@ -92,6 +92,18 @@ inline double cpu_seconds(pid_t pid) {
          static_cast<double>(::sysconf(_SC_CLK_TCK));
 }
 
+// Processor time of the thread of `pid` named `name` (its comm), 0 while there is none.
+inline double thread_cpu_seconds(pid_t pid, const std::string& name) {
+  std::error_code ec;
+  const fs::path tasks = fs::path("/proc") / std::to_string(pid) / "task";
+  for (const auto& task : fs::directory_iterator(tasks, ec)) {
+    std::string comm = slurp(task.path() / "comm");
+    while (!comm.empty() && comm.back() == '\n') comm.pop_back();
+    if (comm == name) return cpu_seconds(static_cast<pid_t>(std::stol(task.path().filename())));
+  }
+  return 0.0;
+}
+
 // Kills every descendant of this process and reaps them; returns how many there were.
 inline std::size_t kill_leftovers() {
   const std::set<pid_t> left = descendants(::getpid());

@@ -81,21 +81,22 @@ TEST(Mpi, SlowWholeQuickReportGivesTheSerialData) {
   expect_report_data_as_serial("report --quick --no-render", "mpi_whole_report");
 }
 
-// Rank 1 is killed once it is computing (its processor time grows): mpirun stops the others,
-// rank 0 names the rank and its job, and the previous report is left byte for byte.
+// Rank 1 is killed once it is computing: its job thread (app/mpi_ranks.cpp) has run for 0.5 s
+// of processor time. The process's own time is no sign of it: under the sanitizers start-up
+// alone takes seconds, and a rank killed before rank 0 schedules is not this test's case.
+// mpirun stops the others, rank 0 names the rank and its job, and the previous report is left
+// byte for byte.
 TEST(Mpi, AKilledRankIsReportedAndThePreviousReportKept) {
   const fs::path dir = previous_report("odestudy_jobs_mpi_killed");
   const auto before = snapshot(dir);
   pid_t victim = 0;
-  double cpu_at_start = -1.0;
   const Outcome o = mpirun(2, "report --quick --part cloth --no-render --out " + dir.string(),
                            false, [&](pid_t run) {
                              if (victim == 0)
                                for (pid_t p : descendants(run))
                                  if (environment_of(p, "OMPI_COMM_WORLD_RANK") == "1") victim = p;
                              if (victim == 0) return true;
-                             if (cpu_at_start < 0.0) cpu_at_start = cpu_seconds(victim);
-                             if (cpu_seconds(victim) < cpu_at_start + 0.5) return true;
+                             if (thread_cpu_seconds(victim, "odestudy-jobs") < 0.5) return true;
                              ::kill(victim, SIGKILL);
                              return false;
                            });
@@ -128,19 +129,19 @@ TEST(Mpi, AJobPastTheTimeoutEndsTheRun) {
 // run, naming it.
 TEST(Mpi, SlowAStoppedRankIsTakenAsHung) {
   pid_t victim = 0;
-  const Outcome o =
-      mpirun(2,
-             "convergence --problem cloth --integrator implicit-euler --integrator "
-             "implicit-midpoint --json",
-             false, [&](pid_t run) {
-               for (pid_t p : descendants(run))
-                 if (environment_of(p, "OMPI_COMM_WORLD_RANK") == "1" && cpu_seconds(p) > 1.0) {
-                   victim = p;
-                   ::kill(p, SIGSTOP);
-                   return false;
-                 }
-               return true;
-             });
+  const Outcome o = mpirun(2,
+                           "convergence --problem cloth --integrator implicit-euler --integrator "
+                           "implicit-midpoint --json",
+                           false, [&](pid_t run) {
+                             for (pid_t p : descendants(run))
+                               if (environment_of(p, "OMPI_COMM_WORLD_RANK") == "1" &&
+                                   thread_cpu_seconds(p, "odestudy-jobs") > 1.0) {
+                                 victim = p;
+                                 ::kill(p, SIGSTOP);
+                                 return false;
+                               }
+                             return true;
+                           });
   ASSERT_NE(victim, 0);
   EXPECT_NE(o.code, 0);
   EXPECT_NE(o.err.find("rank 1 (pid " + std::to_string(victim) + " on "), std::string::npos)
