@@ -306,6 +306,9 @@ const checks = {
     // is picked; Space runs the simulation again with the particle held.
     await page.click('#pause');
     await page.waitForFunction(() => window.__odestudy.frame.paused, null, { timeout: 10000 });
+    // From the initial rest state, whatever the cloth did before: the particle picked and the
+    // place the target goes to are then the same on every run.
+    await pressReset(page);
     await sleep(300);
     const p = 16;
     const at = await page.evaluate((q) => window.__odestudy.particleScreen(q), p);
@@ -316,6 +319,8 @@ const checks = {
     const picked = (await frame(page)).drag.particle;
     const before = (await page.evaluate(() => window.__odestudy.positions()))
       .slice(3 * picked, 3 * picked + 3);
+    // Space on the page (not on a focused button, which Space would click) runs it again.
+    await page.evaluate(() => document.activeElement?.blur());
     await page.keyboard.press('Space');
     // Up the screen, towards the pinned edge: the cloth folds rather than stretches.
     for (let k = 1; k <= 10; ++k) {
@@ -331,23 +336,34 @@ const checks = {
       if (now === target) break;
       target = now;
     }
+    // The particle follows: within five simulated seconds of the last move it comes within a
+    // quarter of the distance the target travelled (how soon depends on how the cloth swings,
+    // and that on how the moves arrived: spread over 0.3 s, or all at once on a loaded machine).
     const moved = (await frame(page)).t;
-    await page.waitForFunction((t) => window.__odestudy.frame.t >= t + 1.0, moved,
-      { timeout: 60000 });
-    const held = await frame(page);
-    expect(!held.paused && held.drag?.particle === picked,
-      `running with the particle held: ${JSON.stringify(held.drag)}`);
-    const now = (await page.evaluate(() => window.__odestudy.positions()))
-      .slice(3 * picked, 3 * picked + 3);
     const dist = (a, b) => Math.hypot(a[0] - b[0], a[1] - b[1], a[2] - b[2]);
-    const travel = dist(before, held.drag.target), off = dist(now, held.drag.target);
-    // The pointer took the target far from the particle, and the particle followed it.
-    expect(travel > 0.15, `the target is ${travel} m from where the particle was`);
-    expect(off < 0.25 * travel, `${off} m from the target, ${travel} m away at the start`);
+    let held, travel, off, after;
+    const deadline = Date.now() + 60000;
+    for (;;) {
+      held = await frame(page);
+      expect(!held.paused && held.drag?.particle === picked,
+        `running with the particle held: ${JSON.stringify(held.drag)}`);
+      const now = (await page.evaluate(() => window.__odestudy.positions()))
+        .slice(3 * picked, 3 * picked + 3);
+      travel = dist(before, held.drag.target);
+      off = dist(now, held.drag.target);
+      after = held.t - moved;
+      // The pointer took the target far from the particle.
+      expect(travel > 0.15, `the target is ${travel} m from where the particle was`);
+      if (off < 0.25 * travel) break;
+      expect(after < 5.0, `${off} m from the target ${after.toFixed(2)} simulated s after the ` +
+        `last move, ${travel} m away at the start`);
+      expect(Date.now() < deadline, `simulated time stalled at ${held.t} s`);
+      await sleep(100);
+    }
     await page.mouse.up();
     await page.waitForFunction(() => window.__odestudy.frame.drag === null, null, { timeout: 5000 });
     return `particle ${picked} followed the target ${travel.toFixed(3)} m away to within ` +
-      `${off.toFixed(3)} m`;
+      `${off.toFixed(3)} m in ${after.toFixed(2)} simulated s`;
   },
 
   async screenshot({ page }) {
