@@ -307,10 +307,16 @@ class Page:
         path = f"figures/{name}.png"
         folder = os.path.join(self.data.root, "figures")
         os.makedirs(folder, exist_ok=True)
+        # The tight box from one drawing, for both files: bbox_inches="tight" would draw the
+        # figure once more per file to find it (drawing is nearly all of the rendering time). The
+        # box needs the drawing: 3D axes place their labels only when drawn.
+        fig.dpi = 110
+        fig.canvas.draw()
+        box = fig.get_tightbbox(fig.canvas.get_renderer()).padded(0.1)
         for ext in ("png", "svg"):
             target = os.path.join(folder, f"{name}.{ext}")
             tmp = f"{target}.tmp.{os.getpid()}.{ext}"
-            fig.savefig(tmp, dpi=110, bbox_inches="tight", format=ext,
+            fig.savefig(tmp, dpi=110, bbox_inches=box, format=ext,
                         metadata={"Date": None} if ext == "svg" else None)
             os.replace(tmp, target)
         plt.close(fig)
