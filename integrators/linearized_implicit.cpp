@@ -211,24 +211,24 @@ void LinearizedImplicitEuler::init(const Problem& p, double t0, const Vec& y0) {
   }
 }
 
-void LinearizedImplicitEuler::build_system_pattern() {
-  const Eigen::Index n = K_.rows();
-  K_.makeCompressed();
+void ImplicitSystemMatrix::build(const SpMat& K, const SpMat* D, const Vec& inverse_mass) {
+  const Eigen::Index n = K.rows();
+  free_ = (inverse_mass.array() > 0.0).cast<double>().matrix();
+  mass_ = (inverse_mass.array() > 0.0).select(inverse_mass.array().inverse(), 0.0).matrix();
   std::vector<Eigen::Triplet<double>> entries;
   for (Eigen::Index i = 0; i < n; ++i) entries.emplace_back(i, i, 1.0);
-  auto add_pattern = [&](SpMat& m) {
-    m.makeCompressed();
+  auto add_pattern = [&](const SpMat& m) {
     for (Eigen::Index col = 0; col < m.outerSize(); ++col)
       for (SpMat::InnerIterator it(m, col); it; ++it) entries.emplace_back(it.row(), it.col(), 1.0);
   };
-  add_pattern(K_);
-  if (damping_) add_pattern(D_);
+  add_pattern(K);
+  if (D != nullptr) add_pattern(*D);
   A_.resize(n, n);
   A_.setFromTriplets(entries.begin(), entries.end());
   A_.makeCompressed();
 
-  k_to_a_ = offsets_in(K_, A_);
-  d_to_a_ = damping_ ? offsets_in(D_, A_) : std::vector<int>{};
+  k_to_a_ = offsets_in(K, A_);
+  d_to_a_ = D != nullptr ? offsets_in(*D, A_) : std::vector<int>{};
   diagonal_.clear();
   for (Eigen::Index i = 0; i < n; ++i) diagonal_.push_back(offset_of(A_, i, i));
   fixed_entries_.clear();
@@ -237,39 +237,29 @@ void LinearizedImplicitEuler::build_system_pattern() {
       if (it.row() != it.col() && (free_[it.row()] == 0.0 || free_[it.col()] == 0.0))
         fixed_entries_.push_back(static_cast<int>(&it.valueRef() - A_.valuePtr()));
 
-  // The factorizations' symbolic analysis, once for the pattern.
-  if (options_.solver == LinearSolver::ic) incomplete_.analyze(A_);
-  if (options_.solver == LinearSolver::cholmod || options_.solver == LinearSolver::factor_pcg ||
-      options_.fallback) {
-    cholesky_.analyze(A_);
-    // One CG iteration: a solve with L and L^T (2 flops an entry each) and a product with A.
-    factorization_cost_ =
-        cholesky_.factorization_flops() /
-        (4.0 * cholesky_.factor_entries() + 2.0 * static_cast<double>(A_.nonZeros()));
-  }
-  factor_valid_ = false;
-
-  k_outer_ = copy_indices(K_.outerIndexPtr(), K_.outerSize() + 1);
-  k_inner_ = copy_indices(K_.innerIndexPtr(), K_.nonZeros());
-  if (damping_) {
-    d_outer_ = copy_indices(D_.outerIndexPtr(), D_.outerSize() + 1);
-    d_inner_ = copy_indices(D_.innerIndexPtr(), D_.nonZeros());
+  k_outer_ = copy_indices(K.outerIndexPtr(), K.outerSize() + 1);
+  k_inner_ = copy_indices(K.innerIndexPtr(), K.nonZeros());
+  d_outer_.clear();
+  d_inner_.clear();
+  if (D != nullptr) {
+    d_outer_ = copy_indices(D->outerIndexPtr(), D->outerSize() + 1);
+    d_inner_ = copy_indices(D->innerIndexPtr(), D->nonZeros());
   }
 }
 
-bool LinearizedImplicitEuler::jacobian_patterns_unchanged() const {
-  return same_indices(K_, k_outer_, k_inner_) &&
-         (!damping_ || same_indices(D_, d_outer_, d_inner_));
+bool ImplicitSystemMatrix::patterns_unchanged(const SpMat& K, const SpMat* D) const {
+  return same_indices(K, k_outer_, k_inner_) &&
+         (D == nullptr || same_indices(*D, d_outer_, d_inner_));
 }
 
-void LinearizedImplicitEuler::fill_system(double h) {
+void ImplicitSystemMatrix::fill(double h, const SpMat& K, const SpMat* D) {
   double* a = A_.valuePtr();
   std::fill(a, a + A_.nonZeros(), 0.0);
   // A = M - h D - h^2 K
-  const double* k = K_.valuePtr();
+  const double* k = K.valuePtr();
   for (std::size_t e = 0; e < k_to_a_.size(); ++e) a[k_to_a_[e]] -= h * h * k[e];
-  if (damping_) {
-    const double* d = D_.valuePtr();
+  if (D != nullptr) {
+    const double* d = D->valuePtr();
     for (std::size_t e = 0; e < d_to_a_.size(); ++e) a[d_to_a_[e]] -= h * d[e];
   }
   for (std::size_t i = 0; i < diagonal_.size(); ++i) {
@@ -281,6 +271,25 @@ void LinearizedImplicitEuler::fill_system(double h) {
     }
   }
   for (int e : fixed_entries_) a[e] = 0.0;
+}
+
+void LinearizedImplicitEuler::build_system_pattern() {
+  K_.makeCompressed();
+  if (damping_) D_.makeCompressed();
+  A_.build(K_, damping_ ? &D_ : nullptr, system_->inverse_mass());
+  const SpMat& A = A_.matrix();
+
+  // The factorizations' symbolic analysis, once for the pattern.
+  if (options_.solver == LinearSolver::ic) incomplete_.analyze(A);
+  if (options_.solver == LinearSolver::cholmod || options_.solver == LinearSolver::factor_pcg ||
+      options_.fallback) {
+    cholesky_.analyze(A);
+    // One CG iteration: a solve with L and L^T (2 flops an entry each) and a product with A.
+    factorization_cost_ =
+        cholesky_.factorization_flops() /
+        (4.0 * cholesky_.factor_entries() + 2.0 * static_cast<double>(A.nonZeros()));
+  }
+  factor_valid_ = false;
 }
 
 void LinearizedImplicitEuler::apply_matrix_free(double h, CRef p, VRef out) {
@@ -297,9 +306,10 @@ void LinearizedImplicitEuler::apply_matrix_free(double h, CRef p, VRef out) {
 
 bool LinearizedImplicitEuler::prepare_preconditioner(StepStats& stats) {
   if (options_.matrix_free) return true;  // set once in init()
-  const double* a = A_.valuePtr();
-  for (std::size_t i = 0; i < diagonal_.size(); ++i) {
-    const double aii = a[diagonal_[i]];
+  const double* a = A_.matrix().valuePtr();
+  const std::vector<int>& diagonal = A_.diagonal();
+  for (std::size_t i = 0; i < diagonal.size(); ++i) {
+    const double aii = a[diagonal[i]];
     if (!(aii > 0.0)) {
       stats.message = fmt::format(
           "{}: the system matrix is not positive definite (diagonal entry {} is {:.3g}); use "
@@ -324,8 +334,8 @@ StepStatus LinearizedImplicitEuler::step(const Problem& p, double t, double h, V
     m.force_jacobians(t, x_, v_, &K_, damping_ ? &D_ : nullptr, kind_);
     // A problem that rebuilt its matrices with another pattern gets new maps (this allocates;
     // problems that refill in place, like the spring network, never take this branch).
-    if (!jacobian_patterns_unchanged()) build_system_pattern();
-    fill_system(h);
+    if (!A_.patterns_unchanged(K_, damping_ ? &D_ : nullptr)) build_system_pattern();
+    A_.fill(h, K_, damping_ ? &D_ : nullptr);
     symmetric_product(K_, v_, kv_);
   } else {
     if (damping_) m.force_jacobians(t, x_, v_, nullptr, &D_, kind_);
@@ -373,7 +383,7 @@ StepStatus LinearizedImplicitEuler::cg_status(const CgResult& cg, StepStats& sta
 StepStatus LinearizedImplicitEuler::solve_directly(StepStats& stats) {
   ++stats.factorizations;
   ++stats.linear_solves;
-  if (!cholesky_.factorize(A_)) {
+  if (!cholesky_.factorize(A_.matrix())) {
     factor_valid_ = false;
     stats.message = fmt::format(
         "{}: the system matrix is not positive definite (CHOLMOD's factorization failed at "
@@ -408,7 +418,7 @@ StepStatus LinearizedImplicitEuler::solve_system(double h, StepStats& stats) {
       (solver == LinearSolver::factor_pcg && (!factor_valid_ || refactor_due_)))
     return solve_directly(stats);
 
-  auto apply_A = [&](CRef q, VRef out) { symmetric_product(A_, q, out); };
+  auto apply_A = [&](CRef q, VRef out) { symmetric_product(A_.matrix(), q, out); };
   CgResult cg;
   if (solver == LinearSolver::jacobi && options_.matrix_free) {
     cg = preconditioned_cg([&](CRef q, VRef out) { apply_matrix_free(h, q, out); },
@@ -419,7 +429,7 @@ StepStatus LinearizedImplicitEuler::solve_system(double h, StepStats& stats) {
   } else {
     if (solver == LinearSolver::ic) {
       ++stats.factorizations;
-      if (!incomplete_.factorize(A_)) {
+      if (!incomplete_.factorize(A_.matrix())) {
         stats.message = fmt::format(
             "{}: the incomplete Cholesky factorization found no positive pivots even on A + "
             "1e3 diag(A)",

@@ -184,6 +184,35 @@ double linearized_implicit_bytes(const NetworkSize& size, const LinearSolveOptio
 // bounds them (tests/test_linear_solvers.cpp checks it at n = 16 ... 64).
 inline constexpr double kFactorFill = 20.0;
 
+// A = M - c h D - h^2 K (c = 1 when D is given, else 0) with the rows and columns of the fixed
+// DOFs (inverse mass 0) those of the identity, on a pattern built once (the union of K's,
+// D's and the diagonal) and refilled in place: the matrix of the linearized implicit step
+// and, with h = CVODE's gamma, the preconditioner of CVODE's Newton systems (cvode.cpp).
+class ImplicitSystemMatrix {
+ public:
+  // The pattern and the maps of K's and D's entries into it (D null: no damping term);
+  // inverse_mass per DOF, 0 on fixed ones. Allocates.
+  void build(const SpMat& K, const SpMat* D, const Vec& inverse_mass);
+  bool built() const { return A_.rows() > 0; }
+  // Do K and D still have the index arrays the maps were built from?
+  bool patterns_unchanged(const SpMat& K, const SpMat* D) const;
+  // A's values for this h from K and D (D as in build()); no allocation.
+  void fill(double h, const SpMat& K, const SpMat* D);
+  const SpMat& matrix() const { return A_; }
+  // The value offsets of A's diagonal entries.
+  const std::vector<int>& diagonal() const { return diagonal_; }
+
+ private:
+  SpMat A_;
+  Vec mass_;  // per DOF, 0 on fixed DOFs
+  Vec free_;  // 1 on free DOFs, 0 on fixed ones
+  // Value offsets into A_ of K's and D's entries and of the diagonal; the off-diagonal
+  // entries of A_ in a fixed row or column.
+  std::vector<int> k_to_a_, d_to_a_, diagonal_, fixed_entries_;
+  // K's and D's index arrays when the maps were built.
+  std::vector<int> k_outer_, k_inner_, d_outer_, d_inner_;
+};
+
 // One linearized implicit Euler step, with damping explicit or implicit (see above).
 class LinearizedImplicitEuler final : public Integrator {
  public:
@@ -197,11 +226,8 @@ class LinearizedImplicitEuler final : public Integrator {
                                 StepStats& stats) override;
 
  private:
-  // A's pattern (union of K's, D's and the diagonal) and where K, D and M land in it.
+  // A's pattern and the solvers' symbolic analysis of it.
   void build_system_pattern();
-  bool jacobian_patterns_unchanged() const;
-  // A = M - c h D - h^2 K with the fixed rows and columns replaced by the identity.
-  void fill_system(double h);
   // out = A p without assembling A.
   void apply_matrix_free(double h, CRef p, VRef out);
   // inverse_diagonal_ for the preconditioner; false (and a message) if diag(A) has an entry
@@ -229,12 +255,8 @@ class LinearizedImplicitEuler final : public Integrator {
   Vec free_;  // 1 on free DOFs, 0 on fixed ones
   Vec inverse_diagonal_;
   Vec q_, kq_, dq_;  // matrix-free scratch
-  SpMat K_, D_, A_;
-  // Value offsets into A_ of K_'s and D_'s entries and of the diagonal; the off-diagonal
-  // entries of A_ in a fixed row or column.
-  std::vector<int> k_to_a_, d_to_a_, diagonal_, fixed_entries_;
-  // K_'s and D_'s index arrays when the maps were built.
-  std::vector<int> k_outer_, k_inner_, d_outer_, d_inner_;
+  SpMat K_, D_;
+  ImplicitSystemMatrix A_;
   CgWorkspace cg_;
   SparseCholesky cholesky_;
   IncompleteCholesky incomplete_;

@@ -96,6 +96,12 @@ TEST(Cli, BadInputIsExitTwoWithOneLineNamingTheFlag) {
       {"--threads 0 " + base + "--dt 0.1", "--threads"},
       {"run --problem cloth --integrator rk4 --dt 0.1 --set n=100001", "[2, 100000]"},
       {"run --problem cloth --integrator rk4 --dt 0.1 --set n=20000", "MemAvailable"},
+      {"run --problem cloth --integrator cvode-bdf --opt linear_solver=klu "
+       "--opt preconditioner=cholmod",
+       "linear_solver=spgmr"},
+      {"run --problem exponential-decay --integrator cvode-bdf --opt linear_solver=spgmr "
+       "--opt preconditioner=cholmod",
+       "needs a mechanical system"},
   };
   for (const auto& [args, needle] : bad) {
     Outcome o = run(args);

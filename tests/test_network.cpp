@@ -369,5 +369,49 @@ TEST(SpringNetwork, CvodeLinearSolversWithTheAnalyticJacobian) {
   EXPECT_LT(mixed_error(y_gmres, reference), 1000 * 1e-9);
 }
 
+// preconditioner=cholmod: GMRES on CVODE's Newton systems, right-preconditioned by the
+// factorized velocity block M - gamma D - gamma^2 K (the definite K): the same solution as the
+// other linear solvers, factorizations counted, and fewer GMRES iterations than without it
+// (measured on this scene, with a pin, anchors, a contact and a held particle).
+TEST(SpringNetwork, CvodeGmresPreconditionedByTheVelocityBlock) {
+  const Scene s(14);
+  const SpringNetwork& p = *s.network;
+  const auto run = [&](const std::vector<std::pair<std::string, std::string>>& settings,
+                       CvodeCounters& counters, StepStats& stats) {
+    Parameters o(cvode_bdf_entry().options);
+    for (const auto& [name, value] : settings) o.set(name, value);
+    auto m = cvode_bdf_entry().make(o);
+    Vec y = p.initial_state();
+    m->init(p, 0.0, y);
+    EXPECT_EQ(m->step(p, 0.0, p.default_t_end(), y, stats), StepStatus::ok) << stats.message;
+    counters = dynamic_cast<CvodeIntegrator&>(*m).solver_counters();
+    return y;
+  };
+  CvodeCounters reference_counters, plain, preconditioned;
+  StepStats reference_stats, plain_stats, preconditioned_stats;
+  const Vec reference =
+      run({{"rtol", "1e-13"}, {"atol", "1e-13"}}, reference_counters, reference_stats);
+  const std::vector<std::pair<std::string, std::string>> gmres = {
+      {"rtol", "1e-6"}, {"atol", "1e-6"}, {"linear_solver", "spgmr"}};
+  const Vec y_plain = run(gmres, plain, plain_stats);
+  auto with_preconditioner = gmres;
+  with_preconditioner.emplace_back("preconditioner", "cholmod");
+  const Vec y_preconditioned = run(with_preconditioner, preconditioned, preconditioned_stats);
+  EXPECT_LT(mixed_error(y_preconditioned, reference), 1000 * 1e-6);
+  EXPECT_LT(mixed_error(y_plain, reference), 1000 * 1e-6);
+  EXPECT_EQ(plain_stats.factorizations, 0);
+  // One factorization per setup of CVODE's linear solver.
+  EXPECT_EQ(preconditioned_stats.factorizations, preconditioned.linear_setups);
+  EXPECT_GT(preconditioned.linear_setups, 0);
+  EXPECT_LT(preconditioned.linear_iterations, plain.linear_iterations)
+      << preconditioned.linear_iterations << " GMRES iterations preconditioned against "
+      << plain.linear_iterations << " without";
+  // What the option accepts: GMRES only.
+  Parameters klu(cvode_bdf_entry().options);
+  klu.set("linear_solver", "klu");
+  klu.set("preconditioner", "cholmod");
+  EXPECT_THROW((void)cvode_bdf_entry().make(klu), InvalidParameter);
+}
+
 }  // namespace
 }  // namespace odestudy

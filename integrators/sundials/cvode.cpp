@@ -20,6 +20,20 @@
 // Both control the local error in the weighted RMS norm with weights 1/(rtol |y_i| + atol);
 // with atol = rtol that weighting is the mixed-max norm of the results (analysis/norms.hpp).
 // The declared order is the maximum order; the attained accuracy follows the tolerances.
+//
+// Preconditioner (option preconditioner=cholmod, with linear_solver=spgmr): for a mechanical
+// system y = [x; v], J = [[0, I], [W K, W D]] (W = M^-1, 0 on fixed DOFs), the Newton system
+// (I - gamma J) [z_x; z_v] = [r_x; r_v] reduces, by z_x = r_x + gamma z_v, to the velocity block
+//   (M - gamma D - gamma^2 K) z_v = M r_v + gamma K r_x      (free DOFs; z_v = r_v on fixed ones)
+// the matrix of the linearized implicit step with h = gamma (linearized_implicit.hpp). With K
+// the notes' definite stiffness it is symmetric positive definite, and CHOLMOD factorizes it
+// (sparse_cholesky.hpp) in the preconditioner's setup. The solve is exact for a linear
+// spring without transverse terms; on the cloth the dropped terms (the dampers' position
+// derivatives above all) enter the velocity rows multiplied by gamma W, and GMRES still
+// iterates: on the default cloth over 1 s, 12.7 iterations a Newton iteration against 23.6
+// without at rtol 1e-2 (half the time), 9.1 against 17.4 with 30000 N/m springs at rtol 1e-3;
+// KLU's direct solve remains the faster choice on the cloth (README, "Linear solvers").
+// K and D are evaluated at every setup (schur_setup below).
 #include "odestudy/integrators/sundials/cvode.hpp"
 
 #include <cvode/cvode.h>
@@ -38,6 +52,8 @@
 #include <stdexcept>
 #include <vector>
 
+#include "odestudy/integrators/linearized_implicit.hpp"
+#include "odestudy/integrators/sparse_cholesky.hpp"
 #include "odestudy/integrators/sundials/sundials_support.hpp"
 
 namespace odestudy {
@@ -89,6 +105,14 @@ struct Binding : sun::RhsBinding {
   std::vector<int> pattern_outer;  // the pattern of the J last copied into the KLU matrix
   std::vector<int> pattern_inner;
   SUNLinearSolver klu = nullptr;  // refactored symbolically when that pattern changes
+  // preconditioner=cholmod: K (definite), D, the velocity-block matrix and its factor.
+  const MechanicalSystem* system = nullptr;
+  bool damping = false;
+  SpMat K, D;
+  ImplicitSystemMatrix A;
+  SparseCholesky cholesky;
+  Vec x, v, rx, rv, b, zv;
+  long factorizations = 0;
 };
 
 Binding& binding_of(void* user_data) {
@@ -180,6 +204,58 @@ int jtimes(N_Vector v, N_Vector Jv, double /*t*/, N_Vector /*y*/, N_Vector /*fy*
   return 0;
 }
 
+// preconditioner=cholmod, setup: K and D at y, then M - gamma D - gamma^2 K factorized. K and
+// D are evaluated at every setup, also when CVODE says the last ones may do (jok): on the
+// cloth the stale ones cost more GMRES iterations than the evaluation (16 against 13 a Newton
+// iteration on the default cloth at rtol 1e-3). 1 (recoverable) when the factorization fails:
+// CVODE then retries with a smaller step.
+int schur_setup(double t, N_Vector y, N_Vector /*fy*/, sunbooleantype /*jok*/, sunbooleantype* jcur,
+                double gamma, void* user_data) {
+  Binding& b = binding_of(user_data);
+  const MechanicalSystem& m = *b.system;
+  SpMat* D = b.damping ? &b.D : nullptr;
+  m.split(sun::view(y), b.x, b.v);
+  if (!m.force_jacobians(t, b.x, b.v, &b.K, D, Stiffness::spring_definite)) return -1;
+  if (!b.A.built() || !b.A.patterns_unchanged(b.K, D)) {
+    // The first setup, or a problem that rebuilt its matrices with another pattern.
+    b.K.makeCompressed();
+    if (D != nullptr) D->makeCompressed();
+    b.A.build(b.K, D, m.inverse_mass());
+    b.cholesky.analyze(b.A.matrix());
+  }
+  *jcur = SUNTRUE;
+  b.A.fill(gamma, b.K, D);
+  ++b.factorizations;
+  return b.cholesky.factorize(b.A.matrix()) ? 0 : 1;
+}
+
+// preconditioner=cholmod, solve: z = (I - gamma J)^-1 r through the velocity block.
+int schur_solve(double /*t*/, N_Vector /*y*/, N_Vector /*fy*/, N_Vector r, N_Vector z, double gamma,
+                double /*delta*/, int /*lr*/, void* user_data) {
+  Binding& b = binding_of(user_data);
+  const MechanicalSystem& m = *b.system;
+  const Vec& w = m.inverse_mass();
+  m.split(sun::view(r), b.rx, b.rv);
+  // b = M r_v + gamma K r_x on the free DOFs; on the fixed ones z_v = r_v, and their columns
+  // of -gamma D - gamma^2 K (zero in the factorized matrix) move to the right-hand side.
+  symmetric_product(b.K, b.rx, b.b);
+  b.b *= gamma;
+  b.zv = (w.array() > 0.0).select(0.0, b.rv);  // the fixed DOFs' part of z_v
+  symmetric_product(b.K, b.zv, b.x);           // b.x, b.v: scratch here
+  b.b += gamma * gamma * b.x;
+  if (b.damping) {
+    symmetric_product(b.D, b.zv, b.v);
+    b.b += gamma * b.v;
+  }
+  for (Eigen::Index i = 0; i < w.size(); ++i)
+    b.b[i] = w[i] > 0.0 ? b.rv[i] / w[i] + b.b[i] : b.rv[i];
+  b.cholesky.solve(b.b, b.zv);
+  b.rx += gamma * b.zv;  // z_x = r_x + gamma z_v
+  auto z_view = sun::view(z);
+  m.join(b.rx, b.zv, z_view);
+  return 0;
+}
+
 CvodeCounters read_counters(void* memory, bool has_linear_solver) {
   CvodeCounters c;
   // The getters fail only on a null memory; a counter they cannot read stays 0.
@@ -229,6 +305,10 @@ std::vector<ParameterSpec> cvode_options(CvodeMethod method) {
       ParameterSpec::choice("linear_solver", kLinearSolverChoices, 0,
                             "Newton linear solver; auto: dense up to 200 unknowns, beyond "
                             "that klu with the analytic Jacobian, else spgmr"),
+      ParameterSpec::choice("preconditioner", {"none", "cholmod"}, 0,
+                            "with linear_solver=spgmr on a mechanical system: cholmod "
+                            "preconditions by the factorized velocity block M - gamma D - "
+                            "gamma^2 K (the notes' definite K)"),
   };
   if (!bdf)
     options.push_back(ParameterSpec::choice(
@@ -249,6 +329,7 @@ struct CvodeIntegrator::Impl {
   int max_order;
   std::optional<CvodeLinearSolver> requested;  // nullopt: auto
   bool fixed_point;
+  bool preconditioned;  // preconditioner=cholmod
 
   CvodeLinearSolver active = CvodeLinearSolver::dense;
   Binding binding;
@@ -278,6 +359,7 @@ struct CvodeIntegrator::Impl {
     binding.klu = nullptr;
     binding.pattern_outer.clear();
     binding.pattern_inner.clear();
+    binding.A = ImplicitSystemMatrix{};
   }
 
   CvodeCounters total() const {
@@ -309,7 +391,9 @@ struct CvodeIntegrator::Impl {
         break;
       case CvodeLinearSolver::spgmr:
         linear_solver.reset(sun::check_created(
-            SUNLinSol_SPGMR(y.get(), SUN_PREC_NONE, kKrylovDimension, ctx), "SUNLinSol_SPGMR"));
+            SUNLinSol_SPGMR(y.get(), preconditioned ? SUN_PREC_RIGHT : SUN_PREC_NONE,
+                            kKrylovDimension, ctx),
+            "SUNLinSol_SPGMR"));
         break;
       case CvodeLinearSolver::pcg:
         linear_solver.reset(sun::check_created(
@@ -324,6 +408,15 @@ struct CvodeIntegrator::Impl {
     }
     sun::check_flag(sun::Module::cvode_ls, "CVodeSetLinearSolver",
                     CVodeSetLinearSolver(mem, linear_solver.get(), A.get()));
+    if (preconditioned) {
+      const MechanicalSystem& m = *p.mechanical();
+      binding.system = &m;
+      binding.damping = m.velocity_dependent();
+      for (Vec* v : {&binding.x, &binding.v, &binding.rx, &binding.rv, &binding.b, &binding.zv})
+        v->resize(m.dofs());
+      sun::check_flag(sun::Module::cvode_ls, "CVodeSetPreconditioner",
+                      CVodeSetPreconditioner(mem, schur_setup, schur_solve));
+    }
     if (!p.has_jacobian()) return;  // CVODE's difference quotients for J or J v
     if (active == CvodeLinearSolver::dense)
       sun::check_flag(sun::Module::cvode_ls, "CVodeSetJacFn", CVodeSetJacFn(mem, dense_jacobian));
@@ -348,6 +441,11 @@ CvodeIntegrator::CvodeIntegrator(CvodeMethod method, const Parameters& options)
   m.requested = parse_linear_solver(options.choice("linear_solver"));
   m.fixed_point =
       options.has("nonlinear_solver") && options.choice("nonlinear_solver") == "fixed-point";
+  m.preconditioned = options.choice("preconditioner") == "cholmod";
+  if (m.preconditioned && (m.fixed_point || m.requested != CvodeLinearSolver::spgmr))
+    throw InvalidParameter(
+        "preconditioner: invalid value 'cholmod' with this linear solver; accepted: cholmod "
+        "with linear_solver=spgmr (and the Newton iteration), else none");
 }
 
 CvodeIntegrator::~CvodeIntegrator() = default;
@@ -361,6 +459,11 @@ std::optional<std::string> CvodeIntegrator::not_applicable(const Problem& p) con
   if (s == CvodeLinearSolver::klu && !p.has_jacobian())
     return fmt::format("{} with linear_solver=klu needs an analytic Jacobian; {} has none",
                        impl_->info.name, p.name());
+  if (impl_->preconditioned &&
+      (p.mechanical() == nullptr || !p.mechanical()->has_force_jacobians()))
+    return fmt::format(
+        "{} with preconditioner=cholmod needs a mechanical system with K and D; {} has none",
+        impl_->info.name, p.name());
   if (s == CvodeLinearSolver::pcg && p.mechanical() != nullptr)
     return fmt::format(
         "{} with linear_solver=pcg needs a symmetric positive-definite Newton matrix "
@@ -414,6 +517,7 @@ StepStatus CvodeIntegrator::step(const Problem& p, double t, double h, Vec& y, S
   if (h == 0.0) return StepStatus::ok;
   m.binding.problem = &p;
   const CvodeCounters before = m.total();
+  const long factorizations_before = m.binding.factorizations;
   N_Vector yv = m.y.get();
   if (!m.continuation.continues(t, h, y)) {
     // A new initial value problem at (t, y). CVODE zeroes its counters on reinit; keep them.
@@ -433,6 +537,7 @@ StepStatus CvodeIntegrator::step(const Problem& p, double t, double h, Vec& y, S
   const CvodeCounters after = m.total();
   stats.newton_iterations += after.newton_iterations - before.newton_iterations;
   stats.linear_iterations += after.linear_iterations - before.linear_iterations;
+  stats.factorizations += m.binding.factorizations - factorizations_before;
   // One linear solve per Newton iteration.
   if (m.has_linear_solver())
     stats.linear_solves += after.newton_iterations - before.newton_iterations;
