@@ -51,6 +51,7 @@ file(GLOB ODESTUDY_CORE_SOURCES CONFIGURE_DEPENDS
   ${PROJECT_SOURCE_DIR}/problems/network/*.cpp
   ${PROJECT_SOURCE_DIR}/problems/cloth/*.cpp
   ${PROJECT_SOURCE_DIR}/problems/softbody/*.cpp
+  ${PROJECT_SOURCE_DIR}/problems/softbodies/*.cpp
   ${PROJECT_SOURCE_DIR}/integrators/*.cpp
   ${PROJECT_SOURCE_DIR}/integrators/sundials/*.cpp
   ${PROJECT_SOURCE_DIR}/analysis/*.cpp

@@ -51,6 +51,7 @@ SteppedRun::SteppedRun(const Problem& p, Integrator& integrator, double t0, doub
       first_step_(first_step),
       y_(std::move(y0)),
       before_(p.counters()),
+      before_work_(p.work_counters()),
       start_(std::chrono::steady_clock::now()) {
   integrator_.init(p_, t0_, y_);
 }
@@ -105,6 +106,9 @@ RunResult SteppedRun::finish() {
   r.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
   r.evals.rhs = p_.counters().rhs - before_.rhs;
   r.evals.jacobian = p_.counters().jacobian - before_.jacobian;
+  r.work = p_.work_counters();
+  for (std::size_t k = 0; k < r.work.size() && k < before_work_.size(); ++k)
+    r.work[k].value -= before_work_[k].value;
   r.y_final = y_;
   return r;
 }

@@ -41,7 +41,9 @@ struct RunResult {
   double diverged_t = 0.0;
   Vec y_final;
   EvalCounters evals;  // measured by the problem
-  StepStats totals;    // summed over steps (message: of the failing step)
+  // The change of the problem's work counters over the run (Problem::work_counters()).
+  std::vector<WorkCounter> work;
+  StepStats totals;  // summed over steps (message: of the failing step)
   double wall_seconds = 0.0;
 };
 
@@ -85,6 +87,7 @@ class SteppedRun {
   long first_step_;
   Vec y_;
   EvalCounters before_;
+  std::vector<WorkCounter> before_work_;
   std::chrono::steady_clock::time_point start_;
   RunResult result_;
 };

@@ -306,6 +306,7 @@ int run(const RunFlags& f) {
       {"constraint_violation_max", r.totals.constraint_iterations > 0
                                        ? nlohmann::json(r.totals.constraint_violation)
                                        : nlohmann::json()},
+      {"work_counters", work_counters_json(r.work)},
       {"wall_seconds", r.wall_seconds},
       {"memory_estimate_bytes",
        memory ? nlohmann::json{{"problem", memory->problem}, {"integrator", memory->method}}
@@ -355,6 +356,7 @@ int run(const RunFlags& f) {
   if (r.totals.constraint_iterations)
     fmt::print("  constraint violation after projection, max {:.3e}\n",
                r.totals.constraint_violation);
+  for (const WorkCounter& c : r.work) fmt::print("  {:<32} {:.6g}\n", c.name, c.value);
   fmt::print("  wall time         {:.3g} s\n", r.wall_seconds);
   return 0;
 }

@@ -100,6 +100,12 @@ nlohmann::json json_number(const std::optional<double>& v) {
   return v && std::isfinite(*v) ? nlohmann::json(*v) : nlohmann::json();
 }
 
+nlohmann::json work_counters_json(const std::vector<WorkCounter>& counters) {
+  nlohmann::json j = nlohmann::json::object();
+  for (const WorkCounter& c : counters) j[c.name] = json_number(c.value);
+  return j;
+}
+
 nlohmann::json parameters_json(const Parameters& p) {
   nlohmann::json j = nlohmann::json::object();
   for (const auto& s : p.specs()) {

@@ -59,6 +59,9 @@ nlohmann::json parameters_json(const Parameters& p);
 // A number for JSON output; null when absent or not finite (JSON has no NaN or infinity).
 nlohmann::json json_number(const std::optional<double>& v);
 
+// A problem's work counters (Problem::work_counters()) as {name: value}; {} when it has none.
+nlohmann::json work_counters_json(const std::vector<WorkCounter>& counters);
+
 // What `odestudy list --json` prints: {"problems": [...], "integrators": [...]}.
 nlohmann::json list_json();
 

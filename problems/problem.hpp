@@ -12,6 +12,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "odestudy/problems/parameters.hpp"
 
@@ -46,6 +47,13 @@ inline void assign_dense(SpMat& J, const Eigen::Ref<const Eigen::MatrixXd>& A) {
 struct EvalCounters {
   long rhs = 0;       // right-hand-side or force evaluations (one force = one rhs)
   long jacobian = 0;  // Jacobian / stiffness assemblies
+};
+
+// A named count of a problem's own work (contact detection on soft bodies: candidate pairs,
+// tests, seconds), summed over its evaluations since construction; a run reports the change.
+struct WorkCounter {
+  std::string name;
+  double value = 0.0;
 };
 
 class MechanicalSystem;
@@ -100,6 +108,8 @@ class Problem {
 
   const EvalCounters& counters() const { return counters_; }
   void reset_counters() const { counters_ = {}; }
+  // The problem's own work counters (none for most problems), always in the same order.
+  virtual std::vector<WorkCounter> work_counters() const { return {}; }
 
  protected:
   explicit Problem(Parameters p) : parameters_(std::move(p)) {}

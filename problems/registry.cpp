@@ -10,11 +10,12 @@ const ProblemEntry& rotating_field_entry();
 const ProblemEntry& damped_spring_entry();
 const ProblemEntry& cloth_entry();
 const ProblemEntry& softbody_entry();
+const ProblemEntry& softbodies_entry();
 
 const std::vector<ProblemEntry>& problem_registry() {
   static const std::vector<ProblemEntry> entries = {
       exponential_decay_entry(), rotating_field_entry(), damped_spring_entry(), cloth_entry(),
-      softbody_entry(),
+      softbody_entry(),          softbodies_entry(),
   };
   return entries;
 }

@@ -9,6 +9,11 @@
 // when each contact's point and normal are fixed for a step (a penalty force k d n on the
 // penetrating particle, found between steps), and so is a particle held at a target.
 //
+// A force may also couple particles (a contact between a vertex and the tet around it): its
+// Jacobian then has blocks off the diagonal, which the network's fixed pattern cannot hold.
+// Such a force gives its diagonal blocks to the assembled K (add_jacobian_blocks) and its full
+// Jacobian to the matrix-free product K p (add_stiffness_product), which the Krylov solvers use.
+//
 // The owner of a force changes its state between steps (new contacts, a moved target); the
 // network only evaluates it. A force's velocity dependence must be known before an
 // integrator's init(), which decides from it whether D enters the implicit solve.
@@ -38,12 +43,35 @@ class ParticleForce {
   // blocks.add(p, dg_p/dx_p, dg_p/dv_p) for every particle the force acts on.
   virtual void add_jacobian_blocks(double t, CRef x, CRef v, Stiffness kind,
                                    ParticleBlocks& blocks) const = 0;
+  // out += (dg/dx) p of the requested Stiffness kind. The default: the diagonal blocks of
+  // add_jacobian_blocks applied to p; a force that couples particles overrides it.
+  virtual void add_stiffness_product(double t, CRef x, CRef v, Stiffness kind, CRef p,
+                                     VRef out) const;
   // The potential whose negative gradient the force is (0 for a force without one), a term of
   // the network's energy.
   virtual double potential(CRef x) const = 0;
   // Does g depend on v?
   virtual bool velocity_dependent() const = 0;
 };
+
+// The diagonal blocks' share of K p: out_q += dg_q/dx_q p_q.
+class DiagonalProduct final : public ParticleBlocks {
+ public:
+  DiagonalProduct(CRef p, VRef out) : p_(p), out_(out) {}
+  void add(Eigen::Index q, const Mat3& dx, const Mat3& /*dv*/) override {
+    out_.segment<3>(3 * q) += dx * p_.segment<3>(3 * q);
+  }
+
+ private:
+  CRef p_;
+  VRef out_;
+};
+
+inline void ParticleForce::add_stiffness_product(double t, CRef x, CRef v, Stiffness kind, CRef p,
+                                                 VRef out) const {
+  DiagonalProduct blocks(p, out);
+  add_jacobian_blocks(t, x, v, kind, blocks);
+}
 
 // A zero-length spring with damper from one particle to a target point, for holding a
 // particle where a user drags it:

@@ -177,19 +177,6 @@ class AssembledBlocks final : public ParticleBlocks {
   SpMat* D_;
 };
 
-// The ParticleForce blocks' share of K p.
-class ProductBlocks final : public ParticleBlocks {
- public:
-  ProductBlocks(CRef p, VRef out) : p_(p), out_(out) {}
-  void add(Eigen::Index q, const Mat3& dx, const Mat3& /*dv*/) override {
-    out_.segment<3>(3 * q) += dx * p_.segment<3>(3 * q);
-  }
-
- private:
-  CRef p_;
-  VRef out_;
-};
-
 }  // namespace
 
 SpringNetwork::SpringNetwork(Parameters p, NetworkDescription d)
@@ -491,8 +478,7 @@ void SpringNetwork::apply_stiffness(double t, CRef x, CRef v, Stiffness kind, CR
     });
   }
   if (particle_forces_.empty()) return;
-  ProductBlocks blocks(p, out);
-  for (const auto& force : particle_forces_) force->add_jacobian_blocks(t, x, v, kind, blocks);
+  for (const auto& force : particle_forces_) force->add_stiffness_product(t, x, v, kind, p, out);
 }
 
 std::optional<double> SpringNetwork::energy(CRef y) const {

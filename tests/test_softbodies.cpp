@@ -1,0 +1,251 @@
+// Soft bodies in contact (problems/softbodies/): the contact force inside the network's force
+// evaluation conserves momentum through a collision of two free bodies, its Jacobian is the
+// documented linearization (against central differences of the force with the contact set
+// frozen), every integrator runs on a scene, the counters reach the run's JSON, and bad
+// parameters exit 2.
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <limits>
+#include <random>
+
+#include "cli_run.hpp"
+#include "mechanical_checks.hpp"
+#include "odestudy/analysis/driver.hpp"
+#include "odestudy/collision/box_mesh.hpp"
+#include "odestudy/integrators/registry.hpp"
+#include "odestudy/problems/softbodies/softbodies.hpp"
+
+namespace odestudy {
+namespace {
+
+using namespace odestudy::testing;
+using Eigen::Index;
+constexpr double kEps = std::numeric_limits<double>::epsilon();
+
+std::unique_ptr<SoftBodies> make_scene(const std::vector<std::string>& sets) {
+  Parameters p(softbodies_parameters());
+  for (const auto& a : sets) {
+    auto [key, value] = split_assignment(a);
+    p.set(key, value);
+  }
+  return std::make_unique<SoftBodies>(p);
+}
+
+double work(const RunResult& r, const std::string& name) {
+  for (const WorkCounter& c : r.work)
+    if (c.name == name) return c.value;
+  ADD_FAILURE() << "no work counter " << name;
+  return 0.0;
+}
+
+// The sphere's mean velocity along x (body 0 of the pair).
+double mean_vx(const SoftBodies& s, const Vec& y, std::uint32_t body) {
+  const auto& b = s.contact().bodies()[body];
+  const Index n = static_cast<Index>(b.mesh->vertex_count());
+  double sum = 0.0, mass = 0.0;
+  for (Index v = 0; v < n; ++v) {
+    const Index q = b.first + v;
+    sum += s.masses()[q] * y[s.dofs() + 3 * q];
+    mass += s.masses()[q];
+  }
+  return sum / mass;
+}
+
+// Two free bodies (no pins, no gravity) colliding head on: the contact forces of every
+// contact sum to zero, so the total momentum changes by round-off only. Its bound: every step
+// adds h f / m to each velocity and the momentum sums N particles; by the standard summation
+// bound (Higham 4.2) the momentum after a step is off by at most (N + 64) eps times the sum of
+// the magnitudes involved (64 covers the terms a particle's force sums: its springs and
+// contacts), here bounded by sum_i m_i |v_i| + h sum_i |f_i| per step, summed over the steps.
+TEST(SoftBodies, MomentumOfTwoFreeBodiesIsConservedThroughTheCollision) {
+  const auto s = make_scene({"scene=pair", "response=consistent", "gap=0.002", "speed=2"});
+  const double h = 2e-4;
+  const long steps = 400;  // 0.08 s: the bodies meet at 1 ms and part again
+  auto integrator = make_integrator("symplectic-euler");
+  const Vec y0 = s->initial_state();
+  const Vec p0 = *s->momentum(y0);
+  double bound = 0.0, max_drift = 0.0;
+  const Index N = s->particles();
+  const RunResult r =
+      integrate(*s, *integrator, RunSpec{0.0, h * steps, steps}, [&](long, double, const Vec& y) {
+        const Vec f = force(*s, y.head(s->dofs()), y.tail(s->dofs()));
+        double scale = h * f.cwiseAbs().sum();
+        for (Index q = 0; q < N; ++q)
+          scale += s->masses()[q] * y.segment<3>(s->dofs() + 3 * q).cwiseAbs().sum();
+        bound += (static_cast<double>(N) + 64.0) * kEps * scale;
+        max_drift = std::max(max_drift, (*s->momentum(y) - p0).lpNorm<Eigen::Infinity>());
+      });
+  ASSERT_EQ(r.status, RunStatus::ok) << r.message;
+  // The collision happened: contacts were answered and the sphere turned back.
+  EXPECT_GT(work(r, "contact_penetrating_points"), 100.0);
+  EXPECT_GT(mean_vx(*s, y0, 0), 0.9);
+  EXPECT_LT(mean_vx(*s, r.y_final, 0), 0.0);
+  EXPECT_LE(max_drift, bound);
+  // The momentum changed at all only by round-off: the bodies' own momenta changed by order 1.
+  EXPECT_GT(bound, 0.0);
+}
+
+// The linearization's rows (response.hpp): a block per pair of the contact's five vertices,
+// df_a/dx_b = -k g_a g_b A. On a planar contact with the consistent method (a structured block
+// pressed into the middle cell of a box of 3 x 3 x 1 cells, so that only the block's vertices
+// penetrate, and the surface they cross is one plane whose vertex normals are all its normal) the
+// penetrating vertex's force k d n is linear in the positions and its derivative is exact: the rows
+// of the block's vertices equal central differences of the force for any displacement of the block,
+// and for a rigid motion of the box. The box's rows, F_j = -b_j F_p, also carry the dropped term
+// -(db_j) F_p, which the test adds from the barycentric coordinates at the two displaced states.
+// Every function involved is at most quadratic in the displacement, so the central difference is
+// exact up to round-off: each force entry sums at most 64 terms of size <= f_max, an error <= 64
+// eps f_max per evaluation, (2 x 64 eps f_max) / (2 step) in the difference.
+TEST(SoftBodies, ContactJacobianIsTheLinearizationAgainstCentralDifferences) {
+  const double spacing = 0.02, depth = 0.03;
+  const Vec3 shift(0.0037, 0.0051, -depth);
+  TetMeshData block = box_tet_mesh({4, 4, 3}, Vec3(-0.04, -0.04, 0.0), Vec3(0.04, 0.04, 0.06));
+  for (std::size_t v = 0; v < block.vertex_count(); ++v)
+    for (int a = 0; a < 3; ++a) block.x[3 * v + a] += shift[a];
+  const TetMeshData box = box_tet_mesh({3, 3, 1}, Vec3(-0.15, -0.15, -0.1), Vec3(0.15, 0.15, 0.0));
+  std::vector<BodyContact::Body> bodies;
+  bodies.push_back({std::make_unique<TetBody>(block), 0, false});
+  const Index nb = static_cast<Index>(block.vertex_count());
+  bodies.push_back({std::make_unique<TetBody>(box), nb, false});
+  const double k = 2000.0;
+  const BodyContact contact(std::move(bodies), {}, {ResponseMethod::consistent, k});
+  const Index n = 3 * (nb + static_cast<Index>(box.vertex_count()));
+  Vec x(n);
+  x << Eigen::Map<const Vec>(block.x.data(), 3 * nb),
+      Eigen::Map<const Vec>(box.x.data(), n - 3 * nb);
+  const Vec v = Vec::Zero(n);
+  const auto contact_force = [&](const Vec& at) {
+    Vec f = Vec::Zero(n);
+    contact.add_force(0.0, at, v, f);
+    return f;
+  };
+  // The contacts (vertex, tet) at x, to check that the displaced states keep them.
+  const auto contact_set = [&](const Vec& at) {
+    std::vector<std::array<std::uint32_t, 4>> set;
+    for (const ContactForce& c : contact.contacts_at(at).contacts())
+      set.push_back({c.body_p, c.vertex, c.body_q, c.tet});
+    return set;
+  };
+  const auto set0 = contact_set(x);
+  ASSERT_GE(set0.size(), 25u);  // the block's lowest layer at least
+  for (const ContactForce& c : contact.contacts_at(x).contacts()) {
+    ASSERT_EQ(c.body_p, 0u);  // only the block penetrates
+    ASSERT_TRUE(c.resolved);
+    // The consistent depth is exact on a planar contact.
+    EXPECT_NEAR(c.depth, -x[3 * c.vertex + 2], 64 * kEps * spacing);
+  }
+  const double f_max = contact_force(x).cwiseAbs().maxCoeff();
+  std::mt19937 rng(7);
+  const double step = 1e-7;
+  for (int trial = 0; trial < 4; ++trial) {
+    Vec delta = Vec::Zero(n);
+    if (trial < 3) {
+      delta.head(3 * nb) = uniform(3 * nb, 1.0, rng);  // the block deformed
+    } else {
+      for (Index q = nb; q < n / 3; ++q)
+        delta.segment<3>(3 * q) = Vec3(0.3, -0.2, 1.0);  // the box moved
+    }
+    const Vec xp = x + step * delta, xm = x - step * delta;
+    ASSERT_EQ(contact_set(xp), set0);
+    ASSERT_EQ(contact_set(xm), set0);
+    Vec fd = (contact_force(xp) - contact_force(xm)) / (2.0 * step);
+    // The dropped term of the box's rows: -(b_j(x+) - b_j(x-)) / (2 step) F_p (the contacts are
+    // copied: each contacts_at() overwrites the last one's).
+    const std::vector<ContactForce> cp = contact.contacts_at(xp).contacts();
+    const std::vector<ContactForce> cm = contact.contacts_at(xm).contacts();
+    const std::vector<ContactForce> c0 = contact.contacts_at(x).contacts();
+    for (std::size_t i = 0; i < c0.size(); ++i) {
+      for (int j = 0; j < 4; ++j)
+        fd.segment<3>(3 * contact.particle(1, c0[i].tet_vertices[j])) +=
+            (cp[i].weights[j] - cm[i].weights[j]) / (2.0 * step) * c0[i].force;
+    }
+    Vec product = Vec::Zero(n);
+    contact.add_stiffness_product(0.0, x, v, Stiffness::exact, delta, product);
+    // Round-off of the forces, and of the displaced positions (eps |x| each) times k.
+    const double tol = 64.0 * kEps * (f_max + k * x.cwiseAbs().maxCoeff()) / step;
+    Index worst = 0;
+    (fd - product).cwiseAbs().maxCoeff(&worst);
+    EXPECT_LE((fd - product).cwiseAbs().maxCoeff(), tol)
+        << "trial " << trial << " at dof " << worst << " (block dofs < " << 3 * nb << "): fd "
+        << fd[worst] << ", product " << product[worst];
+    // The product is nonzero where the contact acts, and its rows sum to zero (momentum).
+    EXPECT_GT(product.cwiseAbs().maxCoeff(), 0.1 * k);
+    Vec3 sum = Vec3::Zero();
+    for (Index q = 0; q < n / 3; ++q) sum += product.segment<3>(3 * q);
+    EXPECT_LE(sum.cwiseAbs().maxCoeff(), 64.0 * kEps * product.cwiseAbs().sum());
+  }
+  // The assembled K takes the diagonal blocks of the same linearization.
+  struct Diagonal final : ParticleBlocks {
+    std::vector<Mat3> blocks;
+    explicit Diagonal(Index particles) : blocks(particles, Mat3::Zero()) {}
+    void add(Index p, const Mat3& dx, const Mat3&) override { blocks[p] += dx; }
+  } diagonal(n / 3);
+  contact.add_jacobian_blocks(0.0, x, v, Stiffness::exact, diagonal);
+  for (Index q = 0; q < n / 3; ++q) {
+    for (int c = 0; c < 3; ++c) {
+      Vec e = Vec::Zero(n);
+      e[3 * q + c] = 1.0;
+      Vec column = Vec::Zero(n);
+      contact.add_stiffness_product(0.0, x, v, Stiffness::exact, e, column);
+      EXPECT_LE((column.segment<3>(3 * q) - diagonal.blocks[q].col(c)).cwiseAbs().maxCoeff(),
+                16 * kEps * k);
+    }
+  }
+}
+
+// Every method runs on a scene in contact from its first step (the block pressed 3 cm deep),
+// the explicit ones inside their stability limit (h = 1e-4 s against 2 / omega_max of about
+// 4e-4 s at spacing 3 cm, analysis/collide.hpp's bound).
+TEST(SoftBodies, EveryIntegratorRunsOnThePressScene) {
+  for (const auto& e : integrator_registry()) {
+    const auto s = make_scene({"scene=press", "spacing=0.03", "response=consistent"});
+    auto integrator = e.make(Parameters(e.options));
+    if (integrator->not_applicable(*s)) continue;
+    const RunResult r = integrate(*s, *integrator, RunSpec{0.0, 0.002, 20});
+    EXPECT_EQ(r.status, RunStatus::ok) << e.info.name << ": " << r.message;
+    EXPECT_TRUE(r.y_final.allFinite()) << e.info.name;
+    EXPECT_GT(work(r, "contact_penetrating_points"), 0.0) << e.info.name;
+  }
+}
+
+TEST(SoftBodies, RunJsonCarriesTheContactCounters) {
+  const CliOutcome o = run_cli(
+      "run --problem softbodies --integrator symplectic-euler --set scene=press --set "
+      "spacing=0.03 --dt 1e-4 --t-end 0.002 --json");
+  ASSERT_EQ(o.code, 0) << o.err;
+  const auto j = nlohmann::json::parse(o.out);
+  const auto& w = j.at("work_counters");
+  for (const char* name : {"contact_candidate_pairs", "contact_tests", "contact_penetrating_points",
+                           "contact_border_points", "contact_unreached_points",
+                           "contact_detection_seconds", "contact_response_seconds"})
+    EXPECT_TRUE(w.contains(name)) << name;
+  // Pressed 3 cm deep: every one of the 20 steps answers penetrating points.
+  EXPECT_GE(w.at("contact_evaluations").get<double>(), 20.0);
+  EXPECT_GT(w.at("contact_penetrating_points").get<double>(), 0.0);
+  EXPECT_GT(w.at("contact_border_points").get<double>(), 0.0);
+  EXPECT_GE(w.at("contact_tests").get<double>(), w.at("contact_penetrating_points").get<double>());
+  EXPECT_GT(j.at("max_penetration").get<double>(), 0.02);
+}
+
+TEST(SoftBodies, BadParametersExitTwoNamingTheValue) {
+  for (const char* set : {"response=spring", "k_contact=-1", "scene=stack", "spacing=0.001",
+                          "depth=0.2", "cell_size=-0.1"}) {
+    const CliOutcome o = run_cli(std::string("run --problem softbodies --integrator verlet "
+                                             "--dt 1e-4 --steps 1 --set ") +
+                                 set);
+    EXPECT_EQ(o.code, 2) << set << ": " << o.err;
+    const std::string name = std::string(set).substr(0, std::string(set).find('='));
+    EXPECT_NE(o.err.find(name), std::string::npos) << o.err;
+  }
+  // A depth within the spec's range that the scene cannot build.
+  const CliOutcome o = run_cli(
+      "run --problem softbodies --integrator verlet --dt 1e-4 --steps 1 --set scene=press "
+      "--set depth=0.099");
+  EXPECT_EQ(o.code, 2) << o.err;
+  EXPECT_NE(o.err.find("depth"), std::string::npos) << o.err;
+}
+
+}  // namespace
+}  // namespace odestudy
