@@ -36,6 +36,7 @@ int run_cli(int argc, char** argv) {
   add(add_report);
   add(add_serve);
   add(add_mesh);
+  add(add_collide);
   try {
     app.parse(argc, argv);
     set_kernel_threads(

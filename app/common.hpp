@@ -75,5 +75,6 @@ Action add_energy(CLI::App& app);
 Action add_report(CLI::App& app);
 Action add_serve(CLI::App& app);
 Action add_mesh(CLI::App& app);
+Action add_collide(CLI::App& app);
 
 }  // namespace odestudy::app

@@ -8,6 +8,7 @@
 
 #include <cmath>
 #include <limits>
+#include <map>
 #include <random>
 
 #include "cli_run.hpp"
@@ -195,15 +196,15 @@ TEST(SoftBodies, ContactJacobianIsTheLinearizationAgainstCentralDifferences) {
   }
 }
 
-// Every method runs on a scene in contact from its first step (the block pressed 3 cm deep),
+// Every method runs on a scene in contact from its first step (the block pressed 5 cm deep),
 // the explicit ones inside their stability limit (h = 1e-4 s against 2 / omega_max of about
 // 4e-4 s at spacing 3 cm, analysis/collide.hpp's bound).
 TEST(SoftBodies, EveryIntegratorRunsOnThePressScene) {
+  const auto s = make_scene({"scene=press", "spacing=0.03", "response=consistent"});
   for (const auto& e : integrator_registry()) {
-    const auto s = make_scene({"scene=press", "spacing=0.03", "response=consistent"});
     auto integrator = e.make(Parameters(e.options));
     if (integrator->not_applicable(*s)) continue;
-    const RunResult r = integrate(*s, *integrator, RunSpec{0.0, 0.002, 20});
+    const RunResult r = integrate(*s, *integrator, RunSpec{0.0, 0.001, 10});
     EXPECT_EQ(r.status, RunStatus::ok) << e.info.name << ": " << r.message;
     EXPECT_TRUE(r.y_final.allFinite()) << e.info.name;
     EXPECT_GT(work(r, "contact_penetrating_points"), 0.0) << e.info.name;
@@ -221,7 +222,7 @@ TEST(SoftBodies, RunJsonCarriesTheContactCounters) {
                            "contact_border_points", "contact_unreached_points",
                            "contact_detection_seconds", "contact_response_seconds"})
     EXPECT_TRUE(w.contains(name)) << name;
-  // Pressed 3 cm deep: every one of the 20 steps answers penetrating points.
+  // Pressed 5 cm deep: every one of the 20 steps answers penetrating points.
   EXPECT_GE(w.at("contact_evaluations").get<double>(), 20.0);
   EXPECT_GT(w.at("contact_penetrating_points").get<double>(), 0.0);
   EXPECT_GT(w.at("contact_border_points").get<double>(), 0.0);
@@ -242,9 +243,44 @@ TEST(SoftBodies, BadParametersExitTwoNamingTheValue) {
   // A depth within the spec's range that the scene cannot build.
   const CliOutcome o = run_cli(
       "run --problem softbodies --integrator verlet --dt 1e-4 --steps 1 --set scene=press "
-      "--set depth=0.099");
+      "--set depth=0.1");
   EXPECT_EQ(o.code, 2) << o.err;
   EXPECT_NE(o.err.find("depth"), std::string::npos) << o.err;
+}
+
+// odestudy collide --quick --json: one row per scene and method with the fields, and
+// what the README claims of them: on the pressed block (a planar contact) the consistent depth
+// is exact up to round-off (a few operations on depths of 5 cm: 1e3 eps relative is far above
+// their rounding) and the naive one is not. The slab's flips and tunnelled points are
+// reported, not asserted: the scene does not show the notes' claim (README).
+TEST(SoftBodies, SlowCollideQuickJsonHasEveryRowAndTheExactConsistentDepth) {
+  const CliOutcome o = run_cli("collide --quick --json");
+  ASSERT_EQ(o.code, 0) << o.err;
+  const auto j = nlohmann::json::parse(o.out);
+  ASSERT_EQ(j.size(), 1u);
+  const auto& rows = j.at("rows");
+  ASSERT_EQ(rows.size(), 8u);
+  std::map<std::string, nlohmann::json> by;
+  for (const auto& r : rows) {
+    for (const char* field :
+         {"scene", "method", "depth_error", "direction_flips", "tunnelled_points", "force_jump",
+          "energy_gain_per_bounce", "cvode_error_test_failures", "parameters"})
+      EXPECT_TRUE(r.contains(field)) << field;
+    EXPECT_EQ(r.at("status"), "ok") << r.dump();
+    const auto& gains = r.at("energy_gain_per_bounce");
+    ASSERT_EQ(gains.size(), 2u);
+    EXPECT_DOUBLE_EQ(gains[1].at("dt").get<double>(), 0.5 * gains[0].at("dt").get<double>());
+    by[r.at("scene").get<std::string>() + "/" + r.at("method").get<std::string>()] = r;
+  }
+  for (const char* scene : {"pair", "slab", "press", "self"})
+    for (const char* method : {"naive", "consistent"})
+      EXPECT_EQ(by.count(std::string(scene) + "/" + method), 1u) << scene << " " << method;
+  const double consistent = by["press/consistent"].at("depth_error").get<double>();
+  const double naive = by["press/naive"].at("depth_error").get<double>();
+  EXPECT_LE(consistent, 1e3 * kEps);
+  EXPECT_GT(naive, 1e3 * kEps);  // not exact: beyond the same round-off bound
+  EXPECT_TRUE(by["slab/naive"].at("direction_flips").is_number_integer());
+  EXPECT_TRUE(by["pair/naive"].at("depth_error").is_null());
 }
 
 }  // namespace

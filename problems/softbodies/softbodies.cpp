@@ -168,11 +168,9 @@ std::vector<BodyPlan> slab_scene(const Parameters& p, SceneFacts& facts) {
 }
 
 std::vector<BodyPlan> press_scene(const Parameters& p, SceneFacts& facts) {
-  const double depth = p.real("depth");
+  const double depth = p.real("depth"), h = p.real("spacing");
   std::vector<BodyPlan> plan;
   plan.push_back(mesher_body(p, "block", "box", 0.06));
-  plan.push_back(structured_body(p, "box", Vec3(-0.1, -0.1, -0.1), Vec3(0.1, 0.1, 0.0)));
-  plan[1].params.set("pinned", "lowest");
   const Box3 a = bounds(plan[0].mesh);
   const Vec3 size = a.hi - a.lo;
   if (depth >= size.z() || depth >= 0.1)
@@ -180,11 +178,12 @@ std::vector<BodyPlan> press_scene(const Parameters& p, SceneFacts& facts) {
         "parameter depth: {:g} m is as deep as the block ({:.3g} m high) or the box (0.1 m); "
         "accepted: a depth below both",
         depth, size.z()));
-  if (size.x() >= 0.2 || size.y() >= 0.2)
-    throw InvalidParameter(fmt::format(
-        "parameter spacing: {:g} m makes the block {:.3g} x {:.3g} m, not inside the box's "
-        "0.2 x 0.2 m top face; accepted: a finer spacing",
-        p.real("spacing"), size.x(), size.y()));
+  // The box's half width W: whole cells, at least one cell beyond the block on every side, so
+  // that the block's edges cross the top face in triangles whose vertices are all inside that
+  // face (their normals are its normal, and the consistent depth is exact).
+  const double W = std::ceil(0.5 * std::max(size.x(), size.y()) / h + 1.0) * h;
+  plan.push_back(structured_body(p, "box", Vec3(-W, -W, -0.1), Vec3(W, W, 0.0)));
+  plan[1].params.set("pinned", "lowest");
   translate(plan[0].mesh,
             Vec3(-0.5 * (a.lo.x() + a.hi.x()), -0.5 * (a.lo.y() + a.hi.y()), -depth - a.lo.z()));
   facts.top_z = 0.0;
@@ -326,7 +325,7 @@ std::vector<ParameterSpec> softbodies_parameters() {
                           "edge length of the meshes (Steiner spacing, structured cells) [m]"),
       ParameterSpec::real("radius", 0.05, 0.01, 0.5, false, "sphere radius (pair, slab) [m]"),
       ParameterSpec::real("thickness", 0.02, 0.004, 0.2, false, "slab thickness [m]"),
-      ParameterSpec::real("depth", 0.03, 0.0, 0.1, true,
+      ParameterSpec::real("depth", 0.05, 0.0, 0.1, true,
                           "press: depth of the block's lowest vertex in the box [m]"),
       ParameterSpec::real("gap", 0.005, 0.0, 0.5, true,
                           "initial clearance between the bodies (pair, slab) [m]"),

@@ -20,10 +20,10 @@
 //   slab   a sphere of that radius falling at `speed` onto a thin square slab (side 6 radii,
 //          `thickness` thick, structured, its rim pinned), gap above it: the notes'
 //          tunnelling case, the slab's midplane z = 0;
-//   press  the mesher's 2:1:1 box (0.16 x 0.1 x 0.1 m with its layer, at rest) placed `depth`
-//          deep into a structured 0.2 x 0.2 x 0.1 m box whose bottom is pinned, its footprint
-//          inside the box's top face: a penetrating vertex's true depth is its distance below
-//          that face (for the depth error);
+//   press  the mesher's 2:1:1 box (0.12 x 0.06 x 0.06 m and its layer of one spacing, at rest)
+//          placed `depth` deep into a structured box 0.1 m high whose bottom is pinned, square,
+//          whole cells and at least one cell wider than the block on every side: a penetrating
+//          vertex's true depth is its distance below the top face (for the depth error);
 //   self   a structured U (arms 2 x 2 x 4 cells, 3 cells apart, on a 7 x 2 x 2 base) testing
 //          itself, its arms closing at speed / 2 each at the tips (linear in height).
 //
@@ -58,7 +58,7 @@ struct SceneFacts {
 class SoftBodies final : public SpringNetwork {
  public:
   // Throws InvalidParameter for a scene the parameters cannot build (a depth deeper than the
-  // box, a body too coarse for its size).
+  // block or the box).
   explicit SoftBodies(const Parameters& p);
 
   const BodyContact& contact() const { return *contact_; }

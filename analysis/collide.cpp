@@ -1,0 +1,263 @@
+#include "odestudy/analysis/collide.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+
+#include "odestudy/analysis/driver.hpp"
+#include "odestudy/integrators/registry.hpp"
+#include "odestudy/integrators/sundials/cvode.hpp"
+#include "odestudy/problems/softbodies/softbodies.hpp"
+
+namespace odestudy {
+
+namespace {
+
+using Eigen::Index;
+
+struct Setup {
+  std::vector<std::string> sets;
+  double t_end = 0.0;
+};
+
+// The scenes as the study runs them: undamped (kd = 0, so that an energy change is the
+// method's), the bodies meeting once by t_end.
+Setup setup(const std::string& scene, const std::string& method, bool quick) {
+  Setup s;
+  s.sets = {"scene=" + scene, "response=" + method, "kd=0",
+            quick ? "spacing=0.03" : "spacing=0.02"};
+  if (scene == "pair") {
+    s.sets.push_back("speed=2");
+    s.t_end = 0.04;
+  } else if (scene == "slab") {
+    s.sets.push_back("speed=3");
+    s.t_end = 0.04;
+  } else if (scene == "press") {
+    s.t_end = 0.02;
+  } else {
+    s.sets.push_back("speed=2");
+    s.t_end = 0.06;
+  }
+  return s;
+}
+
+std::unique_ptr<SoftBodies> build(const Setup& s) {
+  Parameters p(softbodies_parameters());
+  for (const auto& a : s.sets) {
+    auto [key, value] = split_assignment(a);
+    p.set(key, value);
+  }
+  return std::make_unique<SoftBodies>(p);
+}
+
+// omega^2 <= max_p (4 sum of the linear stiffnesses at p + 4 k_contact) / m_p (Gershgorin on
+// M^-1 K: a spring's row sum is 2 k, both ends; the 4 covers a contact's reactions too).
+double stable_step(const SoftBodies& s) {
+  std::vector<double> k(static_cast<std::size_t>(s.particles()), 0.0);
+  for (const NetworkSpring& sp : s.springs()) {
+    k[static_cast<std::size_t>(sp.i)] += sp.spring.k();
+    k[static_cast<std::size_t>(sp.j)] += sp.spring.k();
+  }
+  double omega2 = 0.0;
+  for (Index p = 0; p < s.particles(); ++p)
+    omega2 = std::max(omega2,
+                      4.0 * (k[static_cast<std::size_t>(p)] + s.facts().k_contact) / s.masses()[p]);
+  return 0.5 * 2.0 / std::sqrt(omega2);
+}
+
+// A scene ready to run: the problem and its step count at the stable step.
+struct Prepared {
+  Setup setup;
+  std::unique_ptr<SoftBodies> problem;
+  long steps = 0;
+  double dt() const { return setup.t_end / static_cast<double>(steps); }
+  // Velocity Verlet over the scene at dt(), observe after every step.
+  RunResult run(const Observer& observe) const {
+    auto integrator = make_integrator("velocity-verlet");
+    return integrate(*problem, *integrator, RunSpec{0.0, setup.t_end, steps}, observe);
+  }
+};
+
+Prepared prepare(const std::string& scene, const std::string& method, bool quick) {
+  Prepared p{setup(scene, method, quick), nullptr, 0};
+  p.problem = build(p.setup);
+  p.steps = static_cast<long>(std::ceil(p.setup.t_end / stable_step(*p.problem)));
+  return p;
+}
+
+Vec contact_force(const SoftBodies& s, const Vec& y) {
+  Vec f = Vec::Zero(s.dofs());
+  s.contact().add_force(0.0, y.head(s.dofs()), y.tail(s.dofs()), f);
+  return f;
+}
+
+// The slab's midsurface: the mean height of each column of its vertices (the same rest x, y
+// on its structured grid).
+class Midsurface {
+ public:
+  explicit Midsurface(const SoftBodies& s) {
+    const auto& slab = s.contact().bodies()[1];
+    const Vec x = s.initial_state();
+    const Index n = static_cast<Index>(slab.mesh->vertex_count());
+    for (Index v = 0; v < n; ++v) {
+      const Vec3 p = x.segment<3>(3 * (slab.first + v));
+      lo_ = std::min(lo_, std::min(p.x(), p.y()));
+      hi_ = std::max(hi_, std::max(p.x(), p.y()));
+    }
+    // The slab's cells: its side over the cell count the structured mesh rounded to.
+    const double side = hi_ - lo_;
+    cell_ = side / std::max(1.0, std::round(side / s.parameters().real("spacing")));
+    for (Index v = 0; v < n; ++v)
+      columns_[key(x.segment<3>(3 * (slab.first + v)))].push_back(slab.first + v);
+  }
+  // The midsurface height at the column nearest to (x, y) at state y, or none outside the slab.
+  std::optional<double> at(const Vec& y, double px, double py) const {
+    if (px < lo_ || px > hi_ || py < lo_ || py > hi_) return std::nullopt;
+    const auto it = columns_.find(key(Vec3(px, py, 0.0)));
+    if (it == columns_.end()) return std::nullopt;
+    double z = 0.0;
+    for (Index q : it->second) z += y[3 * q + 2];
+    return z / static_cast<double>(it->second.size());
+  }
+
+ private:
+  std::pair<long, long> key(const Vec3& p) const {
+    return {std::lround((p.x() - lo_) / cell_), std::lround((p.y() - lo_) / cell_)};
+  }
+  std::map<std::pair<long, long>, std::vector<Index>> columns_;
+  double lo_ = HUGE_VAL, hi_ = -HUGE_VAL, cell_ = 1.0;
+};
+
+double depth_error(const SoftBodies& s) {
+  const Vec y = s.initial_state();
+  const SceneFacts& f = s.facts();
+  const auto& block = s.contact().bodies()[0];
+  double worst = 0.0;
+  for (const ContactForce& c : s.contact().contacts_at(y.head(s.dofs())).contacts()) {
+    if (c.body_p != 0 || c.body_q != 1) continue;
+    const double truth = f.top_z - y[3 * (block.first + c.vertex) + 2];
+    const double d = c.resolved ? c.depth : 0.0;
+    worst = std::max(worst, std::abs(d - truth) / f.pressed_depth);
+  }
+  return worst;
+}
+
+double energy_gain(const SoftBodies& s, double h, double t_end) {
+  auto integrator = make_integrator("velocity-verlet");
+  const long steps = std::lround(t_end / h);
+  const RunResult r = integrate(s, *integrator, RunSpec{0.0, t_end, steps});
+  if (r.status != RunStatus::ok) return NAN;
+  const double e0 = *s.energy(s.initial_state());
+  return (*s.energy(r.y_final) - e0) / e0;
+}
+
+long cvode_failures(const SoftBodies& s, double t_end, std::string& status) {
+  const IntegratorEntry* e = find_integrator("cvode-bdf");
+  auto integrator = e->make(Parameters(e->options));
+  const RunResult r = integrate(s, *integrator, RunSpec{0.0, t_end, 10});
+  if (r.status != RunStatus::ok) status = "cvode-bdf: " + r.message;
+  return dynamic_cast<const CvodeIntegrator&>(*integrator).solver_counters().error_test_failures;
+}
+
+}  // namespace
+
+std::vector<std::string> collide_scenes() {
+  return {"pair", "slab", "press", "self"};
+}
+
+CollideRow collide_row(const std::string& scene, const std::string& method, bool quick) {
+  const Prepared prepared = prepare(scene, method, quick);
+  const Setup& setup_ = prepared.setup;
+  const auto& s = prepared.problem;
+  CollideRow row;
+  row.scene = scene;
+  row.method = method;
+  row.status = "ok";
+  row.t_end = setup_.t_end;
+  row.k_contact = s->facts().k_contact;
+  for (const ParameterSpec& spec : s->parameters().specs())
+    row.parameters.emplace_back(spec.name, s->parameters().text(spec.name));
+  row.dt = prepared.dt();
+  if (scene == "press") row.depth_error = depth_error(*s);
+
+  const bool slab = scene == "slab";
+  std::optional<Midsurface> mid;
+  if (slab) mid.emplace(*s);
+  const auto& sphere = s->contact().bodies()[0];
+  const std::size_t nv = sphere.mesh->vertex_count();
+  // The sign of r_z of each sphere vertex's contact with the slab, in the previous step and
+  // this one (0: not in contact).
+  std::vector<int> last_sign(nv, 0), sign(nv, 0);
+  long flips = 0;
+  Vec f_prev;
+  double jump = 0.0, f_max = 0.0;
+  const RunResult r = prepared.run([&](long, double, const Vec& y) {
+    const Vec f = contact_force(*s, y);
+    f_max = std::max(f_max, f.norm());
+    if (f_prev.size() > 0) jump = std::max(jump, (f - f_prev).norm());
+    f_prev = f;
+    if (!slab) return;
+    std::fill(sign.begin(), sign.end(), 0);
+    for (const ContactForce& c : s->contact().contacts_at(y.head(s->dofs())).contacts())
+      if (c.body_p == 0 && c.body_q == 1 && c.resolved && c.direction.z() != 0.0)
+        sign[c.vertex] = c.direction.z() > 0.0 ? 1 : -1;
+    for (std::size_t v = 0; v < nv; ++v) {
+      if (sign[v] != 0 && last_sign[v] != 0 && sign[v] != last_sign[v]) ++flips;
+      last_sign[v] = sign[v];
+    }
+  });
+  if (r.status != RunStatus::ok) row.status = "velocity-verlet: " + r.message;
+  row.force_jump = f_max > 0.0 ? jump / f_max : 0.0;
+  if (slab) {
+    row.direction_flips = flips;
+    long below = 0;
+    for (std::size_t v = 0; v < nv; ++v) {
+      const Vec3 p = r.y_final.segment<3>(3 * (sphere.first + static_cast<Index>(v)));
+      const auto z = mid->at(r.y_final, p.x(), p.y());
+      if (z && p.z() < *z) ++below;
+    }
+    row.tunnelled_points = below;
+  }
+  for (int k = 0; k < (quick ? 2 : 3); ++k) {
+    const double h = row.dt / std::pow(2.0, k);
+    row.energy_gain.push_back({h, energy_gain(*s, h, setup_.t_end)});
+  }
+  std::string cvode_status;
+  row.cvode_error_test_failures = cvode_failures(*s, setup_.t_end, cvode_status);
+  if (!cvode_status.empty() && row.status == "ok") row.status = cvode_status;
+  return row;
+}
+
+ForceCut collide_cut(const std::string& scene, const std::string& method, bool quick) {
+  const Prepared prepared = prepare(scene, method, quick);
+  const auto& s = prepared.problem;
+  ForceCut cut;
+  cut.scene = scene;
+  cut.method = method;
+  // The state of the deepest contact.
+  double deepest = -1.0;
+  Vec y_deep = s->initial_state();
+  prepared.run([&](long, double t, const Vec& y) {
+    const double d = *s->penetration(y);
+    if (d > deepest) deepest = d, y_deep = y, cut.t = t;
+  });
+  const Vec f = contact_force(*s, y_deep);
+  const double half = 0.5 * s->parameters().real("spacing");
+  for (std::size_t b = 0; b < s->bodies(); ++b) {
+    const auto& body = s->contact().bodies()[b];
+    for (Index v = 0; v < static_cast<Index>(body.mesh->vertex_count()); ++v) {
+      const Index q = body.first + v;
+      const Vec3 p = y_deep.segment<3>(3 * q);
+      if (std::abs(p.y()) > half) continue;
+      const Vec3 fq = f.segment<3>(3 * q);
+      cut.vertices.push_back({p.x(), p.z(), 0.0, 0.0, static_cast<int>(b)});
+      if (fq.norm() > 0.0)
+        cut.arrows.push_back({p.x(), p.z(), fq.x(), fq.z(), static_cast<int>(b)});
+    }
+  }
+  return cut;
+}
+
+}  // namespace odestudy

@@ -1,0 +1,71 @@
+// The naive against the consistent penalty response on the same scenes (problems/softbodies/),
+// what the notes claim of them ("Konsistente Penalty Forces": the naive force is implausible
+// and lets points tunnel through thin parts, the consistent one does not), measured:
+//
+//   depth_error        press: max over the block's penetrating vertices of |d - d_true| /
+//                      depth, d_true the vertex's distance below the box's top face, at the
+//                      initial state (where the pressed depth is known); an unreached vertex
+//                      (no depth, no force) counts with d = 0
+//   direction_flips    slab: sign changes of r_z, the force's direction on a sphere vertex in
+//                      contact with the slab, between consecutive steps in contact (the naive
+//                      closest surface switches sides at the slab's midplane)
+//   tunnelled_points   slab: sphere vertices that end below the slab's deformed midsurface
+//                      (the mean height of the slab's column of vertices nearest to them)
+//   force_jump         max_k |F_(k+1) - F_k| / max_k |F_k|, F the contact forces on all
+//                      particles after step k (Euclidean norms): a continuous force gives
+//                      O(h), a discontinuous one a jump that does not shrink with h
+//   energy_gain        (E(t_end) - E(0)) / E(0) of the undamped scene (kd = 0; one bounce:
+//                      the bodies meet once by t_end), at h, h/2, h/4 (--quick: h, h/2)
+//   cvode_error_test_failures  CVODE BDF's rejected steps to t_end (default tolerances)
+//
+// Runs: velocity Verlet at h = 0.5 x 2 / omega_bound, omega_bound^2 = max_p (sum of the
+// stiffnesses at p x 4 + k_contact x 4) / m_p (a Gershgorin bound on the spring network's
+// highest frequency, with the contact's four reactions), rounded down to divide t_end.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "odestudy/problems/parameters.hpp"
+
+namespace odestudy {
+
+struct EnergyGain {
+  double dt = 0.0;
+  double gain = 0.0;
+};
+
+struct CollideRow {
+  std::string scene, method;
+  std::optional<double> depth_error;
+  std::optional<long> direction_flips;
+  std::optional<long> tunnelled_points;
+  double force_jump = 0.0;
+  std::vector<EnergyGain> energy_gain;
+  long cvode_error_test_failures = 0;
+  std::string status;  // ok, or what failed
+  // The problem's parameters as name=value, and the run's dt, t_end, k_contact.
+  std::vector<std::pair<std::string, std::string>> parameters;
+  double dt = 0.0, t_end = 0.0, k_contact = 0.0;
+};
+
+std::vector<std::string> collide_scenes();
+// One scene and method (naive | consistent); quick: coarser meshes and fewer step sizes.
+CollideRow collide_row(const std::string& scene, const std::string& method, bool quick);
+
+// A cut of the bodies at y = 0 in the middle of a contact: the contact forces on the vertices
+// within half a spacing of the plane, for the report's arrow figure.
+struct ForceArrow {
+  double x = 0, z = 0, fx = 0, fz = 0;
+  int body = 0;
+};
+struct ForceCut {
+  std::string scene, method;
+  double t = 0.0;
+  std::vector<ForceArrow> arrows;
+  std::vector<ForceArrow> vertices;  // every vertex near the cut, forces zero (the outline)
+};
+ForceCut collide_cut(const std::string& scene, const std::string& method, bool quick);
+
+}  // namespace odestudy
