@@ -230,34 +230,4 @@ CollideRow collide_row(const std::string& scene, const std::string& method, bool
   return row;
 }
 
-ForceCut collide_cut(const std::string& scene, const std::string& method, bool quick) {
-  const Prepared prepared = prepare(scene, method, quick);
-  const auto& s = prepared.problem;
-  ForceCut cut;
-  cut.scene = scene;
-  cut.method = method;
-  // The state of the deepest contact.
-  double deepest = -1.0;
-  Vec y_deep = s->initial_state();
-  prepared.run([&](long, double t, const Vec& y) {
-    const double d = *s->penetration(y);
-    if (d > deepest) deepest = d, y_deep = y, cut.t = t;
-  });
-  const Vec f = contact_force(*s, y_deep);
-  const double half = 0.5 * s->parameters().real("spacing");
-  for (std::size_t b = 0; b < s->bodies(); ++b) {
-    const auto& body = s->contact().bodies()[b];
-    for (Index v = 0; v < static_cast<Index>(body.mesh->vertex_count()); ++v) {
-      const Index q = body.first + v;
-      const Vec3 p = y_deep.segment<3>(3 * q);
-      if (std::abs(p.y()) > half) continue;
-      const Vec3 fq = f.segment<3>(3 * q);
-      cut.vertices.push_back({p.x(), p.z(), 0.0, 0.0, static_cast<int>(b)});
-      if (fq.norm() > 0.0)
-        cut.arrows.push_back({p.x(), p.z(), fq.x(), fq.z(), static_cast<int>(b)});
-    }
-  }
-  return cut;
-}
-
 }  // namespace odestudy

@@ -54,18 +54,4 @@ std::vector<std::string> collide_scenes();
 // One scene and method (naive | consistent); quick: coarser meshes and fewer step sizes.
 CollideRow collide_row(const std::string& scene, const std::string& method, bool quick);
 
-// A cut of the bodies at y = 0 in the middle of a contact: the contact forces on the vertices
-// within half a spacing of the plane, for the report's arrow figure.
-struct ForceArrow {
-  double x = 0, z = 0, fx = 0, fz = 0;
-  int body = 0;
-};
-struct ForceCut {
-  std::string scene, method;
-  double t = 0.0;
-  std::vector<ForceArrow> arrows;
-  std::vector<ForceArrow> vertices;  // every vertex near the cut, forces zero (the outline)
-};
-ForceCut collide_cut(const std::string& scene, const std::string& method, bool quick);
-
 }  // namespace odestudy

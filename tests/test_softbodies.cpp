@@ -283,5 +283,12 @@ TEST(SoftBodies, SlowCollideQuickJsonHasEveryRowAndTheExactConsistentDepth) {
   EXPECT_TRUE(by["pair/naive"].at("depth_error").is_null());
 }
 
+TEST(SoftBodies, CollideRejectsAnUnknownScene) {
+  const CliOutcome o = run_cli("collide --scene stack");
+  EXPECT_EQ(o.code, 2);
+  EXPECT_NE(o.err.find("--scene"), std::string::npos) << o.err;
+  EXPECT_NE(o.err.find("stack"), std::string::npos) << o.err;
+}
+
 }  // namespace
 }  // namespace odestudy
