@@ -6,6 +6,7 @@
 
 #include "app/common.hpp"
 #include "odestudy/mesh/tet_mesh.hpp"
+#include "odestudy/mesh/tet_quality.hpp"
 #include "odestudy/mesh/vtk.hpp"
 
 namespace odestudy::app {
@@ -15,8 +16,31 @@ namespace {
 struct MeshFlags {
   std::vector<std::string> sets;
   std::string out;
-  bool json = false;
+  bool json = false, geometry = false;
 };
+
+// --geometry: the mesh itself, for a figure or a viewer without VTK: the vertices [m] and
+// whether each is of the outer layer, the tets (positively oriented) with their radius ratio,
+// the surface (vertices [m], triangles counter-clockwise seen from outside) and each surface
+// vertex's tet and barycentric weights.
+nlohmann::json geometry_json(const mesh::TetMesh& m) {
+  auto points = [](const std::vector<Eigen::Vector3d>& v) {
+    nlohmann::json out = nlohmann::json::array();
+    for (const auto& x : v) out.push_back({x.x(), x.y(), x.z()});
+    return out;
+  };
+  nlohmann::json radius_ratio = nlohmann::json::array(), embedding = nlohmann::json::array();
+  for (const mesh::TetQuality& q : mesh::tet_qualities(m)) radius_ratio.push_back(q.radius_ratio);
+  for (const mesh::SurfaceEmbedding& e : m.embedding)
+    embedding.push_back({{"tet", e.tet}, {"weights", e.weights}});
+  return {
+      {"vertices", points(m.vertices)},
+      {"in_layer", m.vertex_in_layer},
+      {"tets", m.tets},
+      {"radius_ratio", radius_ratio},
+      {"surface", {{"vertices", points(m.surface.vertices)}, {"triangles", m.surface.triangles}}},
+      {"embedding", embedding}};
+}
 
 nlohmann::json timings_json(const mesh::MeshTimings& t) {
   return {{"surface", t.surface},
@@ -97,6 +121,8 @@ void print_table(const Parameters& p, const mesh::TetMesh& m, const mesh::MeshFa
 }
 
 int mesh_command(const MeshFlags& f) {
+  if (f.geometry && !f.json)
+    throw UsageError("--geometry: invalid without --json; accepted: --geometry --json");
   Parameters p(mesh::mesh_parameter_specs());
   try {
     for (const auto& assignment : f.sets) {
@@ -131,6 +157,7 @@ int mesh_command(const MeshFlags& f) {
     nlohmann::json j = facts_json(m, facts);
     j["parameters"] = parameters_json(p);
     j["out"] = f.out.empty() ? nlohmann::json() : nlohmann::json(f.out);
+    if (f.geometry) j["geometry"] = geometry_json(m);
     std::cout << j.dump(2) << "\n";
   } else {
     print_table(p, m, facts, f.out);
@@ -150,6 +177,8 @@ Action add_mesh(CLI::App& app) {
                   "cover_surface, max_grid_nodes");
   cmd->add_option("--out", f->out, "Write the tet mesh for ParaView: FILE.vtu or FILE.vtk");
   cmd->add_flag("--json", f->json, "Machine-readable output on stdout");
+  cmd->add_flag("--geometry", f->geometry,
+                "With --json: add the mesh itself (vertices, tets, surface, anchoring weights)");
   return [f]() { return mesh_command(*f); };
 }
 

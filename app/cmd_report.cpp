@@ -168,9 +168,8 @@ Plan report_plan(const ReportFlags& f) {
       if (part_failed(job.part)) continue;
       std::vector<std::string> files;
       if (!job.output.empty()) files.push_back(job.output);
-      for (std::size_t a = 0; a + 1 < job.args.size(); ++a)
-        if (job.args[a] == "--trajectory" || job.args[a] == "--csv")
-          files.push_back(fs::path(job.args[a + 1]).filename().string());
+      for (const std::string& file : output_files(job.args))
+        files.push_back(fs::path(file).filename().string());
       for (const auto& f : files)
         if (fs::exists(stage / f)) fs::rename(stage / f, data / f, ec);
     }

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 #include <fmt/ostream.h>
 
+#include <cstdio>
 #include <fstream>
 #include <iostream>
 #include <limits>
@@ -227,16 +228,27 @@ int run(const RunFlags& f) {
                          fmt::join(state_columns(*problem, problem->initial_state().size()), ","))
                   << (with_energy ? ",energy" : "") << "\n";
   }
-  // --surface: the embedded surface x_s = sum w_k x_k of a soft body, one row per frame of
-  // --trajectory (t, then x, y, z of every surface vertex in the surface's vertex order).
+  // --surface FILE: the embedded surface x_s = sum w_k x_k of a soft body, one row per frame
+  // of --trajectory (t, then x, y, z of every surface vertex in the surface's vertex order:
+  // t,x0,y0,z0,x1,...), and beside it, written once, its triangles FILE.triangles.csv
+  // (surface_triangles_path): the header a,b,c and one row per triangle, 0-based indices of
+  // the vertices k of the columns xk,yk,zk, counter-clockwise seen from outside (outward
+  // normals, the enclosed volume positive), so that a viewer builds an indexed mesh (three.js:
+  // a BufferGeometry's index, the frames its positions) from the two files alone. Both are
+  // committed together once the run has ended: complete, or (on a failure) absent.
   const auto* body = dynamic_cast<const SoftBody*>(problem.get());
-  std::unique_ptr<AtomicFile> surface_csv;
+  std::unique_ptr<AtomicFile> surface_csv, triangles_csv;
   Vec surface;
   if (!f.surface.empty()) {
     if (body == nullptr)
       throw UsageError(fmt::format(
           "--surface: invalid for problem {}: only softbody has an embedded surface", f.problem));
     surface_csv = std::make_unique<AtomicFile>("--surface", f.surface);
+    triangles_csv = std::make_unique<AtomicFile>("--surface", surface_triangles_path(f.surface));
+    auto& tri = triangles_csv->stream();
+    tri << "a,b,c\n";
+    for (const auto& t : body->tet_mesh().surface.triangles)
+      tri << t[0] << ',' << t[1] << ',' << t[2] << '\n';
     auto& out = surface_csv->stream();
     out << 't';
     for (Eigen::Index k = 0; k < body->surface_vertices(); ++k)
@@ -266,7 +278,17 @@ int run(const RunFlags& f) {
   }
   RunSummary s = run_with_summary(*problem, *integrator, spec, write_row);
   if (csv) csv->commit();
-  if (surface_csv) surface_csv->commit();
+  if (surface_csv) {
+    // The pair appears together: the frames are renamed into place only once the triangles
+    // are, and the triangles are taken back if the frames cannot be.
+    triangles_csv->commit();
+    try {
+      surface_csv->commit();
+    } catch (...) {
+      std::remove(surface_triangles_path(f.surface).c_str());
+      throw;
+    }
+  }
 
   const RunResult& r = s.result;
   nlohmann::json j = {
@@ -385,7 +407,8 @@ Action add_run(CLI::App& app) {
                   "(where defined) as CSV");
   cmd->add_option("--surface", f->surface,
                   "softbody: write t and the embedded surface's vertices (x0,y0,z0,x1,...) per "
-                  "frame as CSV, the frames of --trajectory");
+                  "frame as CSV, the frames of --trajectory, and its triangles (a,b,c, 0-based, "
+                  "outward) once to FILE.triangles.csv beside it");
   cmd->add_option("--every", f->every,
                   "With --trajectory or --surface: write every K-th step (and the last)");
   cmd->add_flag("--json", f->json, "Machine-readable output on stdout");

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 
 namespace odestudy::app {
 
@@ -94,6 +95,10 @@ void AtomicFile::commit() {
     throw std::runtime_error(fmt::format("{}: writing '{}' failed", flag_, path_));
   }
   committed_ = true;
+}
+
+std::string surface_triangles_path(const std::string& surface_path) {
+  return std::filesystem::path(surface_path).replace_extension(".triangles.csv").string();
 }
 
 nlohmann::json json_number(const std::optional<double>& v) {

@@ -54,6 +54,10 @@ class AtomicFile {
   bool committed_ = false;
 };
 
+// The triangles beside `odestudy run --surface FILE`: FILE with its extension replaced by
+// ".triangles.csv" (surface.csv -> surface.triangles.csv, surface -> surface.triangles.csv).
+std::string surface_triangles_path(const std::string& surface_path);
+
 nlohmann::json parameters_json(const Parameters& p);
 
 // A number for JSON output; null when absent or not finite (JSON has no NaN or infinity).

@@ -115,25 +115,31 @@ int wait_child(pid_t pid) {
 
 // The flags whose value is a file the command writes (a new one goes here).
 const std::vector<std::string>& output_flags() {
-  static const std::vector<std::string> flags = {"--trajectory", "--csv"};
+  static const std::vector<std::string> flags = {"--trajectory", "--csv", "--surface"};
   return flags;
 }
 
-// The arguments that name output files: "--flag path" (the index of path) or "--flag=path".
+// The arguments that name output files: "--flag path" (the index of path) or "--flag=path";
+// and the files a command writes beside one of them, named from it (`run --surface FILE`
+// writes FILE.triangles.csv too), with no argument of their own.
 struct OutputArg {
-  std::size_t index = 0;
-  std::string prefix;  // "" or "--flag="
+  static constexpr std::size_t kBeside = static_cast<std::size_t>(-1);
+  std::size_t index = 0;  // kBeside: a file named from the previous one
+  std::string prefix;     // "" or "--flag="
   std::string path;
 };
 std::vector<OutputArg> output_args(const std::vector<std::string>& args) {
   std::vector<OutputArg> out;
   for (std::size_t a = 0; a < args.size(); ++a)
     for (const std::string& flag : output_flags()) {
+      const std::size_t before = out.size();
       if (args[a] == flag && a + 1 < args.size()) {
         out.push_back({a + 1, "", args[a + 1]});
       } else if (args[a].starts_with(flag + "=")) {
         out.push_back({a, flag + "=", args[a].substr(flag.size() + 1)});
       }
+      if (out.size() > before && flag == "--surface")
+        out.push_back({OutputArg::kBeside, "", surface_triangles_path(out.back().path)});
     }
   return out;
 }
@@ -142,7 +148,8 @@ std::vector<OutputArg> output_args(const std::vector<std::string>& args) {
 // every rank whatever its scratch folder).
 std::string command_label(std::vector<std::string> args) {
   for (const OutputArg& o : output_args(args))
-    args[o.index] = o.prefix + fs::path(o.path).filename().string();
+    if (o.index != OutputArg::kBeside)
+      args[o.index] = o.prefix + fs::path(o.path).filename().string();
   return fmt::format("{}", fmt::join(args, " "));
 }
 
@@ -200,7 +207,7 @@ Captured run_captured(const std::vector<std::string>& args) {
   std::vector<fs::path> files;
   for (const OutputArg& o : outputs) {
     files.push_back(scratch / fs::path(o.path).filename());
-    local[o.index] = o.prefix + files.back().string();
+    if (o.index != OutputArg::kBeside) local[o.index] = o.prefix + files.back().string();
   }
   Captured c;
   const fs::path out = scratch / ".stdout";
@@ -212,6 +219,12 @@ Captured run_captured(const std::vector<std::string>& args) {
 }
 
 }  // namespace
+
+std::vector<std::string> output_files(const std::vector<std::string>& args) {
+  std::vector<std::string> files;
+  for (const OutputArg& o : output_args(args)) files.push_back(o.path);
+  return files;
+}
 
 template <>
 struct wire::Fields<Captured> {

@@ -119,6 +119,10 @@ int execute(const Plan& plan, const JobSettings& settings);
 // would), else one job that runs the command in-process with its output captured.
 Plan plan_of(const std::vector<std::string>& args);
 
+// The files a command line writes besides stdout (--trajectory, --csv, --surface and the
+// triangles beside it), as named there.
+std::vector<std::string> output_files(const std::vector<std::string>& args);
+
 // One plan of several: the jobs of all, needs renumbered. first[k] is the index of plan k's
 // first job; finish_part(k, results) finishes plan k with its slice of the results.
 struct CombinedPlan {

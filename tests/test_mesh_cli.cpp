@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <Eigen/Geometry>
+
 #include <cmath>
 #include <numbers>
 
@@ -68,6 +70,48 @@ TEST(MeshCli, DefaultSphereAsJson) {
   EXPECT_NEAR(j["enclosed_volume"].get<double>(), 4 * std::numbers::pi / 3, 0.02 * 4.19);
   EXPECT_EQ(j["parameters"]["spacing"], 0.2);
   EXPECT_EQ(j["density"], 1000.0);
+}
+
+// --geometry adds the mesh itself: as many vertices, tets and triangles as the facts count;
+// the tets positively oriented, their volumes summing to "volume"; each surface vertex equal
+// to the weighted sum of its tet's corners (the anchoring), to round-off on a 0.2 m body.
+TEST(MeshCli, GeometryIsTheMeshItself) {
+  const auto o =
+      testing::run_cli("mesh --set shape=box --set scale=0.1 --set spacing=0.35 --json --geometry");
+  ASSERT_EQ(o.code, 0) << o.err;
+  const json j = json::parse(o.out);
+  const json& g = j["geometry"];
+  ASSERT_EQ(g["vertices"].size(), j["vertices"].get<std::size_t>());
+  ASSERT_EQ(g["in_layer"].size(), g["vertices"].size());
+  ASSERT_EQ(g["tets"].size(), j["tets"].get<std::size_t>());
+  ASSERT_EQ(g["radius_ratio"].size(), g["tets"].size());
+  ASSERT_EQ(g["surface"]["triangles"].size(), j["surface_triangles"].get<std::size_t>());
+  ASSERT_EQ(g["surface"]["vertices"].size(), j["surface_vertices"].get<std::size_t>());
+  ASSERT_EQ(g["embedding"].size(), g["surface"]["vertices"].size());
+  auto point = [&](const json& p) {
+    return Eigen::Vector3d(p[0].get<double>(), p[1].get<double>(), p[2].get<double>());
+  };
+  auto vertex = [&](const json& i) { return point(g["vertices"][i.get<std::size_t>()]); };
+  double sum = 0.0;
+  for (const json& t : g["tets"]) {
+    const double v = (vertex(t[1]) - vertex(t[0]))
+                         .cross(vertex(t[2]) - vertex(t[0]))
+                         .dot(vertex(t[3]) - vertex(t[0])) /
+                     6.0;
+    EXPECT_GT(v, 0.0) << t;
+    sum += v;
+  }
+  EXPECT_NEAR(sum, j["volume"].get<double>(), 1e-12 * sum);
+  for (std::size_t s = 0; s < g["embedding"].size(); ++s) {
+    const json& e = g["embedding"][s];
+    const json& t = g["tets"][e["tet"].get<std::size_t>()];
+    Eigen::Vector3d x = Eigen::Vector3d::Zero();
+    for (int k = 0; k < 4; ++k) x += e["weights"][k].get<double>() * vertex(t[k]);
+    EXPECT_LE((x - point(g["surface"]["vertices"][s])).norm(), 1e-14) << s;
+  }
+  const auto bare = testing::run_cli("mesh --geometry");
+  EXPECT_EQ(bare.code, 2);
+  EXPECT_NE(bare.err.find("--geometry"), std::string::npos) << bare.err;
 }
 
 TEST(MeshCli, UserOffFileAsJsonAndAsTable) {

@@ -346,6 +346,84 @@ TEST(SoftBodyCli, SurfaceFileHasTheTrajectorysFrames) {
   }
 }
 
+// --surface FILE writes the triangles once beside the frames, FILE.triangles.csv: the header
+// a,b,c and exactly the surface's triangles, 0-based indices of the frame columns, oriented
+// outward. Read back and laid over a frame they make a closed, consistently oriented surface
+// (checked_topology) whose enclosed volume is positive; at t = 0 it is the input surface's
+// volume to round-off (the frame's positions agree with the surface to 1e-14 m on a 0.2 m
+// body, so the volume's relative error is a few 1e-13), and after a spin the volume of the
+// rigidly turned, slightly deformed body stays positive.
+TEST(SoftBodyCli, SurfaceTrianglesBesideTheFrames) {
+  const TempDir dir("softbody_triangles");
+  const std::string surf = dir.file("drop.csv");
+  const CliOutcome o = run_cli(
+      "run --problem softbody --integrator velocity-verlet --dt 1e-3 --t-end 0.05 --every 10 "
+      "--set wz=20 --surface " +
+      surf);
+  ASSERT_EQ(o.code, 0) << o.err;
+  const std::string tri = dir.file("drop.triangles.csv");
+  ASSERT_TRUE(std::filesystem::exists(tri));
+  std::string th, sh;
+  const auto t_rows = read_csv(tri, th), s_rows = read_csv(surf, sh);
+  EXPECT_EQ(th, "a,b,c");
+  const auto body = make_body({"wz=20"});
+  const auto& surface = body->tet_mesh().surface;
+  const Index m = body->surface_vertices();
+  ASSERT_EQ(t_rows.size(), surface.triangles.size());
+  mesh::TriangleMesh read;
+  for (std::size_t k = 0; k < t_rows.size(); ++k) {
+    ASSERT_EQ(t_rows[k].size(), 3u) << k;
+    std::array<Index, 3> t{};
+    for (int c = 0; c < 3; ++c) {
+      t[c] = static_cast<Index>(t_rows[k][c]);
+      ASSERT_EQ(static_cast<double>(t[c]), t_rows[k][c]) << "an integer index, row " << k;
+      ASSERT_GE(t[c], 0) << k;
+      ASSERT_LT(t[c], m) << k;
+    }
+    EXPECT_EQ(t, surface.triangles[k]) << k;
+    read.triangles.push_back(t);
+  }
+  ASSERT_GE(s_rows.size(), 2u);
+  for (const auto* row : {&s_rows.front(), &s_rows.back()}) {
+    read.vertices.clear();
+    for (Index k = 0; k < m; ++k)
+      read.vertices.emplace_back((*row)[1 + 3 * k], (*row)[2 + 3 * k], (*row)[3 + 3 * k]);
+    EXPECT_NO_THROW(mesh::checked_topology(read, "file", surf));
+    EXPECT_GT(mesh::enclosed_volume(read), 0.0) << "t = " << (*row)[0];
+  }
+  read.vertices.clear();
+  for (Index k = 0; k < m; ++k)
+    read.vertices.emplace_back(s_rows.front()[1 + 3 * k], s_rows.front()[2 + 3 * k],
+                               s_rows.front()[3 + 3 * k]);
+  const double v0 = mesh::enclosed_volume(surface);
+  EXPECT_NEAR(mesh::enclosed_volume(read), v0, 1e-12 * v0);
+}
+
+// The frames and their triangles appear together or not at all: when either cannot be renamed
+// into place (a folder stands there), the run fails and leaves neither file, nor a temporary.
+TEST(SoftBodyCli, SurfaceFilesCompleteOrAbsent) {
+  for (const std::string blocked : {"s.csv", "s.triangles.csv"}) {
+    const TempDir dir("softbody_atomic");
+    std::filesystem::create_directory(dir.file(blocked));
+    const CliOutcome o =
+        run_cli("run --problem softbody --integrator rk4 --dt 1e-3 --t-end 0.005 --surface " +
+                dir.file("s.csv"));
+    EXPECT_NE(o.code, 0) << blocked;
+    EXPECT_NE(o.err.find("--surface"), std::string::npos) << o.err;
+    for (const std::string name : {"s.csv", "s.triangles.csv"}) {
+      if (name == blocked) continue;
+      EXPECT_FALSE(std::filesystem::exists(dir.file(name))) << blocked;
+    }
+    const std::filesystem::path folder = std::filesystem::path(dir.file(blocked)).parent_path();
+    int files = 0;
+    for (const auto& entry : std::filesystem::directory_iterator(folder)) {
+      (void)entry;
+      ++files;
+    }
+    EXPECT_EQ(files, 1) << "only the blocking folder " << blocked;
+  }
+}
+
 TEST(SoftBodyCli, BadParametersExitTwoWithOneLine) {
   const TempDir dir("softbody_bad");
   for (const std::string& args :
