@@ -211,6 +211,10 @@ struct StepLimit {
 StepLimit largest_stable_step(const Problem& p, const IntegratorEntry& method,
                               const StepLimitOptions& options);
 
+// The prediction largest_stable_step sets beside its bisection: oscillator_limit(zeta) / omega
+// of the fastest mode (+inf: unconditionally stable; nullopt: the method has no such theory).
+std::optional<double> predicted_step_limit(std::string_view integrator, const FastestMode& mode);
+
 // ---------------------------------------------------------------------------------------------
 // The report: rows of measured values beside theory, and region boundaries.
 

@@ -19,10 +19,10 @@ struct MeshFlags {
   bool json = false, geometry = false;
 };
 
-// --geometry: the mesh itself, for a figure or a viewer without VTK: the vertices [m] and
-// whether each is of the outer layer, the tets (positively oriented) with their radius ratio,
-// the surface (vertices [m], triangles counter-clockwise seen from outside) and each surface
-// vertex's tet and barycentric weights.
+// --geometry: the mesh itself, for a figure or a viewer without VTK: the vertices [m], whether
+// each is of the outer layer and its lumped volume (its mass over the density) [m^3], the tets
+// (positively oriented) with their radius ratio, the surface (vertices [m], triangles
+// counter-clockwise seen from outside) and each surface vertex's tet and barycentric weights.
 nlohmann::json geometry_json(const mesh::TetMesh& m) {
   auto points = [](const std::vector<Eigen::Vector3d>& v) {
     nlohmann::json out = nlohmann::json::array();
@@ -36,6 +36,7 @@ nlohmann::json geometry_json(const mesh::TetMesh& m) {
   return {
       {"vertices", points(m.vertices)},
       {"in_layer", m.vertex_in_layer},
+      {"lumped_volume", m.lumped_volume},
       {"tets", m.tets},
       {"radius_ratio", radius_ratio},
       {"surface", {{"vertices", points(m.surface.vertices)}, {"triangles", m.surface.triangles}}},

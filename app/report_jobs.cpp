@@ -2,8 +2,15 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <cmath>
+#include <string>
 #include <tuple>
 #include <utility>
+
+#include "app/common.hpp"
+#include "odestudy/analysis/stability.hpp"
+#include "odestudy/problems/network/spring_network.hpp"
 
 namespace odestudy::app {
 
@@ -40,6 +47,18 @@ class JobList {
   // One run, its summary only: `odestudy run ARGS --json > NAME.json`.
   void summary(const std::string& part, const std::string& name, Args args) {
     args.insert(args.begin(), "run");
+    args.push_back("--json");
+    jobs_.push_back({part, name + ".json", std::move(args)});
+  }
+
+  // A soft-body run that also writes its embedded surface: `... --surface NAME_surface.csv`
+  // (and the triangles beside it, NAME_surface.triangles.csv).
+  void trajectory_with_surface(const std::string& part, const std::string& name, Args args) {
+    args.insert(args.end(), {"--surface", file(name + "_surface.csv")});
+    trajectory(part, name, std::move(args));
+  }
+  // Any other command printing JSON: `odestudy ARGS --json > NAME.json`.
+  void json(const std::string& part, const std::string& name, Args args) {
     args.push_back("--json");
     jobs_.push_back({part, name + ".json", std::move(args)});
   }
@@ -196,6 +215,58 @@ void cloth_jobs(JobList& j) {
               join(cg, {"--opt", "definite=false", "--dt", dt, "--t-end", "0.4"}));
 }
 
+// The soft-body page: the default block's tet mesh with its geometry (the cut, the anchored
+// surface), the stability study's limits of the lecture's three methods, and the block dropped
+// tumbling onto the floor. The drop's steps are computed from the limit, not typed in. h_rest
+// is the stability study's prediction for symplectic Euler on the default body
+// (oscillator_limit(zeta) / omega_max of its fastest mode, Spectra: the "theory" of its row with
+// the default dampers). On the floor a vertex of mass m gains the penalty spring k_contact, which
+// raises the top of the spectrum by at most k_contact / m (Weyl's inequality), so that the limit
+// in contact is h_contact = 1 / sqrt(1 / h_rest^2 + k_contact / (4 m_min)). The runs: explicit
+// Euler and symplectic Euler at the step T / N just below h_rest / 2 (N a multiple of ten): past
+// explicit Euler's limit, and inside symplectic Euler's at rest but not in contact; symplectic
+// Euler just below h_contact / 2; implicit Euler with CG at ten times that step.
+struct DropSteps {
+  long rest = 0, contact = 0;  // N for the run's T
+};
+DropSteps softbody_drop_steps(double t_end) {
+  static const auto limits = [] {
+    const auto body = problem_from_flags("softbody", {});
+    const double h_rest = predicted_step_limit("symplectic-euler", fastest_mode(*body)).value();
+    const auto& network = dynamic_cast<const SpringNetwork&>(*body);
+    const double h_contact =
+        1.0 / std::sqrt(1.0 / (h_rest * h_rest) +
+                        body->parameters().real("k_contact") / (4.0 * network.masses().minCoeff()));
+    return std::pair(h_rest, h_contact);
+  }();
+  auto steps = [t_end](double h) { return 10 * static_cast<long>(std::ceil(t_end / (5.0 * h))); };
+  return {steps(limits.first), steps(limits.second)};
+}
+
+void softbody_jobs(JobList& j) {
+  j.json(
+      "softbody", "softbody_mesh",
+      {"mesh", "--set", "shape=box", "--set", "scale=0.1", "--set", "spacing=0.35", "--geometry"});
+  j.sweep("softbody", "softbody_stability",
+          {"stability", "--test", "softbody", "--integrator", "explicit-euler", "--integrator",
+           "symplectic-euler", "--integrator", "implicit-euler-cg"});
+  const double t_end = 1.0;
+  const DropSteps n = softbody_drop_steps(t_end);
+  const Args drop = {
+      "--problem",      "softbody", "--set", "pinned=none", "--set",
+      "obstacle=plane", "--set",    "wy=3",  "--t-end",     fmt::format("{}", t_end)};
+  // About a hundred frames a run (implicit Euler's every step).
+  for (const auto& [name, m, steps, every] :
+       std::vector<std::tuple<std::string, std::string, long, long>>{
+           {"explicit-euler", "explicit-euler", n.rest, n.rest / 100},
+           {"symplectic-euler_rest", "symplectic-euler", n.rest, n.rest / 100},
+           {"symplectic-euler", "symplectic-euler", n.contact, n.contact / 100},
+           {"implicit-euler-cg", "implicit-euler-cg", n.contact / 10, 1}})
+    j.trajectory_with_surface("softbody", fmt::format("softbody_drop_{}", name),
+                              join(drop, {"--integrator", m, "--steps", fmt::format("{}", steps),
+                                          "--every", fmt::format("{}", std::max(every, 1L))}));
+}
+
 }  // namespace
 
 std::vector<Job> report_jobs(bool quick, const fs::path& data) {
@@ -204,6 +275,7 @@ std::vector<Job> report_jobs(bool quick, const fs::path& data) {
   stability_jobs(j);
   energy_jobs(j);
   cloth_jobs(j);
+  softbody_jobs(j);
   return j.take();
 }
 

@@ -35,18 +35,23 @@ double energy_scale(const Problem& p, double e0) {
 
 }  // namespace
 
+std::optional<double> predicted_step_limit(std::string_view integrator, const FastestMode& mode) {
+  const StabilityTheory* theory = stability_theory(integrator);
+  if (theory == nullptr || !theory->oscillator_limit) return std::nullopt;
+  const auto limit = theory->oscillator_limit(mode.damping_ratio());
+  if (!limit) return std::nullopt;
+  return std::isinf(*limit) ? *limit : *limit / mode.omega;
+}
+
 StepLimit largest_stable_step(const Problem& p, const IntegratorEntry& method,
                               const StepLimitOptions& options) {
   StepLimit out;
   out.mode = fastest_mode(p);
-  if (const StabilityTheory* theory = stability_theory(method.info.name);
-      theory != nullptr && theory->oscillator_limit) {
-    if (const auto limit = theory->oscillator_limit(out.mode.damping_ratio())) {
-      if (std::isinf(*limit)) {
-        out.predicted_unconditional = true;
-      } else {
-        out.predicted = *limit / out.mode.omega;
-      }
+  if (const auto limit = predicted_step_limit(method.info.name, out.mode)) {
+    if (std::isinf(*limit)) {
+      out.predicted_unconditional = true;
+    } else {
+      out.predicted = *limit;
     }
   }
   const auto e0 = p.energy(p.initial_state());
