@@ -255,16 +255,15 @@ void softbody_jobs(JobList& j) {
   const Args drop = {
       "--problem",      "softbody", "--set", "pinned=none", "--set",
       "obstacle=plane", "--set",    "wy=3",  "--t-end",     fmt::format("{}", t_end)};
-  // About a hundred frames a run (implicit Euler's every step).
-  for (const auto& [name, m, steps, every] :
-       std::vector<std::tuple<std::string, std::string, long, long>>{
-           {"explicit-euler", "explicit-euler", n.rest, n.rest / 100},
-           {"symplectic-euler_rest", "symplectic-euler", n.rest, n.rest / 100},
-           {"symplectic-euler", "symplectic-euler", n.contact, n.contact / 100},
-           {"implicit-euler-cg", "implicit-euler-cg", n.contact / 10, 1}})
+  // About 80 frames a run.
+  for (const auto& [name, m, steps] : std::vector<std::tuple<std::string, std::string, long>>{
+           {"explicit-euler", "explicit-euler", n.rest},
+           {"symplectic-euler_rest", "symplectic-euler", n.rest},
+           {"symplectic-euler", "symplectic-euler", n.contact},
+           {"implicit-euler-cg", "implicit-euler-cg", n.contact / 10}})
     j.trajectory_with_surface("softbody", fmt::format("softbody_drop_{}", name),
                               join(drop, {"--integrator", m, "--steps", fmt::format("{}", steps),
-                                          "--every", fmt::format("{}", std::max(every, 1L))}));
+                                          "--every", fmt::format("{}", std::max(steps / 80, 1L))}));
 }
 
 }  // namespace
