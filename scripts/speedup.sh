@@ -73,13 +73,15 @@ for line in open(os.path.join(work, "times")):
     runs[mode].append({"dir": data, "whole": float(end) - float(start),
                        "jobs": timings["wall_seconds"], "timings": timings})
 
-wall = re.compile(rb'"wall_seconds": [-+0-9.eE]+')
+# Timings blanked: every value (a number or an object of numbers) of a key "seconds" or
+# "..._seconds" (runs' wall_seconds, the mesh's seconds and phase_seconds, ...).
+wall = re.compile(rb'"([a-z_]*_)?seconds": (\{[^{}]*\}|[-+0-9.eE]+)')
 def data_files(d):
     out = {}
     for name in sorted(os.listdir(d)):
         if name in ("meta.json", "timings.json") or name.startswith("."):
             continue
-        out[name] = wall.sub(b'"wall_seconds": -', open(os.path.join(d, name), "rb").read())
+        out[name] = wall.sub(rb'"\1seconds": -', open(os.path.join(d, name), "rb").read())
     return out
 reference = data_files(runs["serial"][0]["dir"])
 identical = all(data_files(run["dir"]) == reference for mode in runs for run in runs[mode])

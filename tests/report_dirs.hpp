@@ -34,10 +34,12 @@ inline std::map<std::string, std::string> snapshot(const fs::path& dir) {
   return files;
 }
 
-// The file's bytes with wall times ("wall_seconds": x) blanked.
+// The file's bytes with timings blanked: every value, a number or an object of numbers, of a
+// key "seconds" or "..._seconds" ("wall_seconds" of runs and sweeps, the mesh's "seconds" and
+// "phase_seconds", a problem's detection and response times).
 inline std::string without_timings(const std::string& text) {
-  static const std::regex wall(R"("wall_seconds": [-+0-9.eE]+)");
-  return std::regex_replace(text, wall, R"("wall_seconds": -)");
+  static const std::regex timing(R"re("([a-z_]*_)?seconds": (\{[^{}]*\}|[-+0-9.eE]+))re");
+  return std::regex_replace(text, timing, R"("$1seconds": -)");
 }
 
 // Every file under dir by relative path, with its bytes (wall times blanked), except the two
