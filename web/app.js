@@ -50,6 +50,7 @@ const state = {
   scene: null,
   frame: null,
   fresh: false, // a frame not drawn yet
+  drawnSeq: -1, // the seq of the frame drawn last
   received: 0,
   shown: 0,
   shownTimes: [],
@@ -313,6 +314,7 @@ function animate(now) {
   requestAnimationFrame(animate);
   state.rafTimes.push(now);
   if (state.fresh && drawn && state.frame) {
+    state.drawnSeq = state.frame.seq;
     if (drawFrame(state.frame)) {
       state.shown += 1;
       state.shownTimes.push(now);
@@ -770,6 +772,8 @@ window.__odestudy = {
   get frame() { return state.frame; },
   get received() { return state.received; },
   get shown() { return state.shown; },
+  // The seq of the frame the view shows (it lags the received frame by up to one render).
+  get drawnSeq() { return state.drawnSeq; },
   get shownPerSecond() { return state.shownTimes.length; },
   get animationFramesPerSecond() { return state.rafTimes.length; },
   // performance.now() of the last control sent, and of the first frame of a stopped run.
@@ -777,6 +781,8 @@ window.__odestudy = {
   get stoppedAt() { return state.stoppedAt; },
   positions: () => (drawn ? Array.from(drawn.positions) : []),
   particleScreen,
+  // The particle a press at (x, y) would pick, or null.
+  pickAt: (x, y) => pick({ clientX: x, clientY: y }),
 };
 
 start();

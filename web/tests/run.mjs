@@ -309,13 +309,30 @@ const checks = {
     // From the initial rest state, whatever the cloth did before: the particle picked and the
     // place the target goes to are then the same on every run.
     await pressReset(page);
-    await sleep(300);
+    // The view shows the reset state (it is drawn at the next animation frame, which on a
+    // loaded machine may come late): the particle is then where the page picks it.
+    const reset = (await frame(page)).seq;
+    await page.waitForFunction((seq) => window.__odestudy.drawnSeq >= seq, reset,
+      { timeout: 30000 });
     const p = 16;
     const at = await page.evaluate((q) => window.__odestudy.particleScreen(q), p);
+    const pickable = await page.evaluate(([x, y]) => window.__odestudy.pickAt(x, y),
+      [at.x, at.y]);
+    expect(pickable !== null, `nothing to pick at (${at.x}, ${at.y}), particle ${p}'s place`);
     await page.mouse.move(at.x, at.y);
     await page.mouse.down();
-    await page.waitForFunction(() => window.__odestudy.frame.drag !== null, null,
-      { timeout: 10000 });
+    try {
+      await page.waitForFunction(() => window.__odestudy.frame.drag !== null, null,
+        { timeout: 30000 });
+    } catch (e) {
+      const now = await page.evaluate(([q, x, y]) => ({
+        at: window.__odestudy.particleScreen(q), pick: window.__odestudy.pickAt(x, y),
+        frame: { seq: window.__odestudy.frame.seq, status: window.__odestudy.frame.status,
+          paused: window.__odestudy.frame.paused, drag: window.__odestudy.frame.drag },
+      }), [p, at.x, at.y]);
+      throw new Error(`no drag 30 s after a press at (${at.x}, ${at.y}) on particle ` +
+        `${pickable}: ${JSON.stringify(now)}`);
+    }
     const picked = (await frame(page)).drag.particle;
     const before = (await page.evaluate(() => window.__odestudy.positions()))
       .slice(3 * picked, 3 * picked + 3);
