@@ -24,21 +24,36 @@ struct Setup {
 
 // The scenes as the study runs them: undamped (kd = 0, so that an energy change is the
 // method's), the bodies meeting once by t_end.
-Setup setup(const std::string& scene, const std::string& method, bool quick) {
+Setup setup(const std::string& scene, const std::string& method, bool quick,
+            const std::vector<std::string>& sets) {
   Setup s;
-  s.sets = {"scene=" + scene, "response=" + method, "kd=0",
-            quick ? "spacing=0.03" : "spacing=0.02"};
+  const double spacing = quick ? 0.03 : 0.02;
+  s.sets = {"scene=" + scene, "response=" + method, "kd=0", fmt::format("spacing={}", spacing)};
   if (scene == "pair") {
     s.sets.push_back("speed=2");
     s.t_end = 0.04;
   } else if (scene == "slab") {
-    s.sets.push_back("speed=3");
+    // Thin against the impact (the naive response's points pass the midplane at 5 m/s), and
+    // three mesh cells thick: a sphere edge from a penetrating to a free point then crosses the
+    // face it entered by, not both (a slab one edge thick is crossed whole, and both responses
+    // tunnel; README, "Collisions").
+    s.sets.push_back("speed=5");
+    s.sets.push_back(fmt::format("thickness={}", 3 * spacing));
     s.t_end = 0.04;
   } else if (scene == "press") {
     s.t_end = 0.02;
   } else {
     s.sets.push_back("speed=2");
     s.t_end = 0.06;
+  }
+  for (const std::string& a : sets) {
+    const std::string key = split_assignment(a).first;
+    if (key == "scene" || key == "response")
+      throw InvalidParameter(fmt::format(
+          "{}: set by the study (--scene, and both responses are run); accepted: any other "
+          "softbodies parameter",
+          key));
+    s.sets.push_back(a);
   }
   return s;
 }
@@ -80,8 +95,9 @@ struct Prepared {
   }
 };
 
-Prepared prepare(const std::string& scene, const std::string& method, bool quick) {
-  Prepared p{setup(scene, method, quick), nullptr, 0};
+Prepared prepare(const std::string& scene, const std::string& method, bool quick,
+                 const std::vector<std::string>& sets) {
+  Prepared p{setup(scene, method, quick, sets), nullptr, 0};
   p.problem = build(p.setup);
   p.steps = static_cast<long>(std::ceil(p.setup.t_end / stable_step(*p.problem)));
   return p;
@@ -167,8 +183,14 @@ std::vector<std::string> collide_scenes() {
   return {"pair", "slab", "press", "self"};
 }
 
-CollideRow collide_row(const std::string& scene, const std::string& method, bool quick) {
-  const Prepared prepared = prepare(scene, method, quick);
+void check_collide_scene(const std::string& scene, bool quick,
+                         const std::vector<std::string>& sets) {
+  build(setup(scene, "consistent", quick, sets));
+}
+
+CollideRow collide_row(const std::string& scene, const std::string& method, bool quick,
+                       const std::vector<std::string>& sets) {
+  const Prepared prepared = prepare(scene, method, quick, sets);
   const Setup& setup_ = prepared.setup;
   const auto& s = prepared.problem;
   CollideRow row;

@@ -51,7 +51,13 @@ struct CollideRow {
 };
 
 std::vector<std::string> collide_scenes();
-// One scene and method (naive | consistent); quick: coarser meshes and fewer step sizes.
-CollideRow collide_row(const std::string& scene, const std::string& method, bool quick);
+// One scene and method (naive | consistent); quick: coarser meshes and fewer step sizes; sets:
+// the scene's parameters as name=value over the study's own (any softbodies parameter but scene
+// and response; throws InvalidParameter on a bad one, before anything runs).
+CollideRow collide_row(const std::string& scene, const std::string& method, bool quick,
+                       const std::vector<std::string>& sets = {});
+// Builds the scene as collide_row would, runs nothing: throws InvalidParameter where it would.
+void check_collide_scene(const std::string& scene, bool quick,
+                         const std::vector<std::string>& sets);
 
 }  // namespace odestudy

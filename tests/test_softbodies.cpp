@@ -251,8 +251,9 @@ TEST(SoftBodies, BadParametersExitTwoNamingTheValue) {
 // odestudy collide --quick --json: one row per scene and method with the fields, and
 // what the README claims of them: on the pressed block (a planar contact) the consistent depth
 // is exact up to round-off (a few operations on depths of 5 cm: 1e3 eps relative is far above
-// their rounding) and the naive one is not. The slab's flips and tunnelled points are
-// reported, not asserted: the scene does not show the notes' claim (README).
+// their rounding) and the naive one is not. On the thin slab the naive response flips its
+// direction and lets points through, the consistent one does neither (the notes' claim, which
+// needs the slab resolved by the sphere's mesh: analysis/collide.cpp, README).
 TEST(SoftBodies, SlowCollideQuickJsonHasEveryRowAndTheExactConsistentDepth) {
   const CliOutcome o = run_cli("collide --quick --json");
   ASSERT_EQ(o.code, 0) << o.err;
@@ -279,7 +280,10 @@ TEST(SoftBodies, SlowCollideQuickJsonHasEveryRowAndTheExactConsistentDepth) {
   const double naive = by["press/naive"].at("depth_error").get<double>();
   EXPECT_LE(consistent, 1e3 * kEps);
   EXPECT_GT(naive, 1e3 * kEps);  // not exact: beyond the same round-off bound
-  EXPECT_TRUE(by["slab/naive"].at("direction_flips").is_number_integer());
+  EXPECT_GT(by["slab/naive"].at("direction_flips").get<long>(), 0);
+  EXPECT_GT(by["slab/naive"].at("tunnelled_points").get<long>(), 0);
+  EXPECT_EQ(by["slab/consistent"].at("direction_flips").get<long>(), 0);
+  EXPECT_EQ(by["slab/consistent"].at("tunnelled_points").get<long>(), 0);
   EXPECT_TRUE(by["pair/naive"].at("depth_error").is_null());
 }
 
@@ -288,6 +292,35 @@ TEST(SoftBodies, CollideRejectsAnUnknownScene) {
   EXPECT_EQ(o.code, 2);
   EXPECT_NE(o.err.find("--scene"), std::string::npos) << o.err;
   EXPECT_NE(o.err.find("stack"), std::string::npos) << o.err;
+}
+
+// --set reaches the scene over the study's own values (the row's parameters say so), and a bad
+// one exits 2 naming the flag, the parameter and what is accepted, before anything runs.
+TEST(SoftBodies, CollideSetOverridesTheSceneAndRejectsBadValues) {
+  const CliOutcome bad = run_cli("collide --scene slab --set thickness=9");
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("--set"), std::string::npos) << bad.err;
+  EXPECT_NE(bad.err.find("thickness"), std::string::npos) << bad.err;
+  EXPECT_NE(bad.err.find("accepted"), std::string::npos) << bad.err;
+  for (const char* fixed : {"scene=pair", "response=naive"}) {
+    const CliOutcome o = run_cli(std::string("collide --scene slab --set ") + fixed);
+    EXPECT_EQ(o.code, 2) << fixed;
+    EXPECT_NE(o.err.find("set by the study"), std::string::npos) << o.err;
+  }
+  // A sphere far above the slab at rest (nothing touches): quick, and the values are the set's.
+  const CliOutcome o =
+      run_cli("collide --quick --json --scene slab --set speed=0 --set gap=0.2 --set kd=0.5");
+  ASSERT_EQ(o.code, 0) << o.err;
+  const auto rows = nlohmann::json::parse(o.out).at("rows");
+  ASSERT_EQ(rows.size(), 2u);
+  for (const auto& r : rows) {
+    EXPECT_EQ(r.at("parameters").at("speed"), "0") << r.dump();
+    EXPECT_EQ(r.at("parameters").at("gap"), "0.2") << r.dump();
+    EXPECT_EQ(r.at("parameters").at("kd"), "0.5") << r.dump();
+    EXPECT_EQ(r.at("parameters").at("thickness"), "0.09") << r.dump();  // 3 x spacing 3 cm
+    EXPECT_EQ(r.at("direction_flips"), 0);
+    EXPECT_EQ(r.at("tunnelled_points"), 0);
+  }
 }
 
 }  // namespace

@@ -23,6 +23,8 @@ inline const std::string kStability =
 inline const std::string kEnergy =
     "energy --problem damped-spring --integrator symplectic-euler --integrator rk4 --integrator "
     "implicit-midpoint --quick --json";
+// Two of the collision scenes (the quick ones; each of the four rows a job).
+inline const std::string kCollide = "collide --quick --scene press --scene self --json";
 // A part of the quick report: a sweep cut into its pairs beside whole runs with trajectories.
 inline const std::string kReport = "report --quick --part stability --no-render";
 

@@ -45,6 +45,16 @@ TEST(Jobs, LocalStabilityAndEnergyGiveTheSerialBytes) {
   }
 }
 
+TEST(Jobs, LocalCollideGivesTheSerialBytes) {
+  const Outcome serial = run_odestudy(kCollide);
+  ASSERT_EQ(serial.code, 0) << serial.err;
+  EXPECT_GT(serial.out.size(), 1000u);
+  const Outcome parallel = run_odestudy(kCollide + " --jobs 2");
+  ASSERT_EQ(parallel.code, 0) << parallel.err;
+  EXPECT_TRUE(serial.out == parallel.out);
+  EXPECT_EQ(parallel.leftovers, 0u);
+}
+
 TEST(Jobs, LocalReportGivesTheSerialData) {
   const fs::path a = scratch("report_serial"), b = scratch("report_local");
   const Outcome serial = run_odestudy(kReport + " --out " + a.string());

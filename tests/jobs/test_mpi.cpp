@@ -47,6 +47,15 @@ TEST(Mpi, StabilityAndEnergyGiveTheSerialBytes) {
   }
 }
 
+TEST(Mpi, CollideGivesTheSerialBytes) {
+  const Outcome serial = run_odestudy(kCollide);
+  ASSERT_EQ(serial.code, 0) << serial.err;
+  const Outcome o = mpirun(2, kCollide);
+  ASSERT_EQ(o.code, 0) << o.err;
+  EXPECT_TRUE(o.out == serial.out);
+  EXPECT_EQ(o.leftovers, 0u);
+}
+
 // The report's data files of `args` serially and under mpirun -n 2 and -n 3: the same bytes.
 void expect_report_data_as_serial(const std::string& args, const std::string& tag) {
   const fs::path serial_dir = scratch(tag + "_serial");
