@@ -36,7 +36,7 @@ Setup setup(const std::string& scene, const std::string& method, bool quick,
     // Thin against the impact (the naive response's points pass the midplane at 5 m/s), and
     // three mesh cells thick: a sphere edge from a penetrating to a free point then crosses the
     // face it entered by, not both (a slab one edge thick is crossed whole, and both responses
-    // tunnel; README, "Collisions").
+    // tunnel; README, "odestudy collide").
     s.sets.push_back("speed=5");
     s.sets.push_back(fmt::format("thickness={}", 3 * spacing));
     s.t_end = 0.04;
