@@ -9,6 +9,7 @@
 #include "odestudy/analysis/driver.hpp"
 #include "odestudy/integrators/registry.hpp"
 #include "odestudy/integrators/sundials/cvode.hpp"
+#include "odestudy/problems/registry.hpp"
 #include "odestudy/problems/softbodies/softbodies.hpp"
 
 namespace odestudy {
@@ -59,12 +60,10 @@ Setup setup(const std::string& scene, const std::string& method, bool quick,
 }
 
 std::unique_ptr<SoftBodies> build(const Setup& s) {
-  Parameters p(softbodies_parameters());
-  for (const auto& a : s.sets) {
-    auto [key, value] = split_assignment(a);
-    p.set(key, value);
-  }
-  return std::make_unique<SoftBodies>(p);
+  std::unique_ptr<Problem> p = make_problem("softbodies", s.sets);
+  auto& bodies = dynamic_cast<SoftBodies&>(*p);  // the registry's entry makes a SoftBodies
+  p.release();
+  return std::unique_ptr<SoftBodies>(&bodies);
 }
 
 // omega^2 <= max_p (4 sum of the linear stiffnesses at p + 4 k_contact) / m_p (Gershgorin on
