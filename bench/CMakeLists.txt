@@ -42,7 +42,7 @@ if(ODESTUDY_BUILD_TESTS)
   set(smoke_work_precision bench_work_precision --smoke)
   set(smoke_mesh bench_mesh "--benchmark_filter=/tets:1000$")
   set(smoke_collision bench_collision "--benchmark_filter=tets:1000(/|$)|general:0")
-  set(smoke_solvers bench_solvers "--benchmark_filter=fall/(cholmod|factor-pcg)/n:32/")
+  set(smoke_solvers bench_solvers "--benchmark_filter=fall/[a-z-]+/(cholmod|factor-pcg)/n:32/")
   foreach(smoke smoke_kernels smoke_steps smoke_work_precision smoke_mesh smoke_collision
       smoke_solvers)
     list(GET ${smoke} 0 binary)

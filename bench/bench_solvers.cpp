@@ -1,4 +1,5 @@
-// The linear solvers of baraff-witkin at a frame-rate step, h = 1/60 s, on the default cloth
+// The linear solvers of the linearized implicit methods (baraff-witkin, implicit-euler-cg) at a
+// frame-rate step, h = 1/60 s, on the default cloth
 // (pinned at two corners, falling from rest) at n = 32 ... 256: each benchmark iteration is the
 // first kSteps steps of the fall (init() and its symbolic analysis outside the timing), so that
 // factor-pcg's cycle of refactorizations is in every measurement. Solvers: jacobi (today's CG),
@@ -13,12 +14,17 @@
 // log-log) over the sizes that ran. The BLAS the process resolved is in the context.
 //
 // jacobi runs up to n = 64 and ic up to n = 128: beyond, one step takes seconds to minutes
-// (issue 15's measurements).
+// (issue 15's measurements). implicit-euler-cg runs with its default solver (cholmod): whether
+// it fails a step at h = 1/60 is the question there; its matrix M - h^2 K differs from
+// baraff-witkin's by the damping term only, so the solvers compare alike.
+//
+// Names: fall/METHOD/SOLVER/n:N.
 #include <fmt/format.h>
 
 #include <cmath>
 #include <map>
 #include <string>
+#include <vector>
 
 #include "bench/bench_support.hpp"
 #include "odestudy/integrators/linearized_implicit.hpp"
@@ -32,7 +38,14 @@ namespace {
 constexpr double kFrame = 1.0 / 60.0;
 constexpr long kSteps = 20;  // a third of a second of the fall
 constexpr int kSolverSizes[] = {32, 64, 128, 256};
-const char* const kSolvers[] = {"jacobi", "ic", "cholmod", "factor-pcg"};
+struct MethodSolvers {
+  const char* method;
+  std::vector<const char*> solvers;
+};
+const MethodSolvers kMethods[] = {
+    {"baraff-witkin", {"jacobi", "ic", "cholmod", "factor-pcg"}},
+    {"implicit-euler-cg", {"cholmod"}},
+};
 
 int largest_size(const std::string& solver) {
   if (solver == "jacobi") return 64;
@@ -40,15 +53,15 @@ int largest_size(const std::string& solver) {
   return 256;
 }
 
-// Seconds a step, by solver and n, for the summary.
+// Seconds a step, by "method/solver" and n, for the summary.
 std::map<std::string, std::map<int, double>>& seconds_per_step() {
   static std::map<std::string, std::map<int, double>> table;
   return table;
 }
 
-void fall(benchmark::State& state, const std::string& solver, int n) {
+void fall(benchmark::State& state, const std::string& method, const std::string& solver, int n) {
   const auto cloth = make_cloth(n);
-  const IntegratorEntry& entry = *find_integrator("baraff-witkin");
+  const IntegratorEntry& entry = *find_integrator(method);
   Parameters options(entry.options);
   options.set("solver", solver);
   const auto integrator = entry.make(options);
@@ -75,7 +88,7 @@ void fall(benchmark::State& state, const std::string& solver, int n) {
     steps += kSteps;
   }
   const double per_step = seconds / static_cast<double>(steps);
-  seconds_per_step()[solver][n] = per_step;
+  seconds_per_step()[method + "/" + solver][n] = per_step;
   const auto per = [&](long total) {
     return static_cast<double>(total) / static_cast<double>(steps);
   };
@@ -102,14 +115,18 @@ void fall(benchmark::State& state, const std::string& solver, int n) {
 }
 
 void register_all() {
-  for (const char* solver : kSolvers) {
-    for (int n : kSolverSizes) {
-      if (n > largest_size(solver)) continue;
-      benchmark::RegisterBenchmark(fmt::format("fall/{}/n:{}", solver, n).c_str(),
-                                   [solver, n](benchmark::State& s) { fall(s, solver, n); })
-          ->UseRealTime()
-          ->Unit(benchmark::kMillisecond)
-          ->Iterations(n <= 64 ? 3 : 1);
+  for (const MethodSolvers& m : kMethods) {
+    for (const char* solver : m.solvers) {
+      for (int n : kSolverSizes) {
+        if (n > largest_size(solver)) continue;
+        const std::string method = m.method;
+        benchmark::RegisterBenchmark(
+            fmt::format("fall/{}/{}/n:{}", method, solver, n).c_str(),
+            [method, solver, n](benchmark::State& s) { fall(s, method, solver, n); })
+            ->UseRealTime()
+            ->Unit(benchmark::kMillisecond)
+            ->Iterations(n <= 32 ? 3 : 1);
+      }
     }
   }
 }
@@ -118,20 +135,22 @@ void register_all() {
 void print_summary() {
   const auto& table = seconds_per_step();
   if (table.empty()) return;
-  const auto baseline = table.find("cholmod");
-  fmt::print("\nbaraff-witkin at h = 1/60 on the default cloth, {} steps of the fall; BLAS: {}\n",
-             kSteps, blas_description());
-  fmt::print("{:<12}{:>6}{:>12}{:>14}{:>12}\n", "solver", "n", "ms/step", "/ cholmod", "steps/s");
-  for (const auto& [solver, by_n] : table) {
+  fmt::print("\nAt h = 1/60 on the default cloth, {} steps of the fall; BLAS: {}\n", kSteps,
+             blas_description());
+  fmt::print("{:<30}{:>6}{:>12}{:>14}{:>12}\n", "method/solver", "n", "ms/step", "/ cholmod",
+             "steps/s");
+  for (const auto& [name, by_n] : table) {
+    // The baseline: the same method refactorizing with CHOLMOD every step.
+    const auto baseline = table.find(name.substr(0, name.find('/')) + "/cholmod");
     for (const auto& [n, s] : by_n) {
       std::string ratio = "-";
       if (baseline != table.end() && baseline->second.count(n))
         ratio = fmt::format("{:.3f}", s / baseline->second.at(n));
-      fmt::print("{:<12}{:>6}{:>12.3f}{:>14}{:>12.1f}\n", solver, n, 1e3 * s, ratio, 1.0 / s);
+      fmt::print("{:<30}{:>6}{:>12.3f}{:>14}{:>12.1f}\n", name, n, 1e3 * s, ratio, 1.0 / s);
     }
   }
   fmt::print("\ncost exponent p of time/step ~ particles^p (least squares, log-log)\n");
-  for (const auto& [solver, by_n] : table) {
+  for (const auto& [name, by_n] : table) {
     if (by_n.size() < 2) continue;
     double sx = 0, sy = 0, sxx = 0, sxy = 0;
     const double m = static_cast<double>(by_n.size());
@@ -143,7 +162,7 @@ void print_summary() {
       sxy += lx * ly;
     }
     const double p = (m * sxy - sx * sy) / (m * sxx - sx * sx);
-    fmt::print("{:<12} p = {:.3f} over n = {} ... {}\n", solver, p, by_n.begin()->first,
+    fmt::print("{:<30} p = {:.3f} over n = {} ... {}\n", name, p, by_n.begin()->first,
                by_n.rbegin()->first);
   }
 }

@@ -1,10 +1,12 @@
 // Work-precision: the error at the end time against wall time and against force (right-hand
 // side) evaluations, on the damped spring and on the cloth at n = 16 and 32, soft and stiff.
-// Every fixed-step integrator of the registry runs over step counts 1, 2, 4, ...; CVODE BDF
-// (KLU and GMRES), CVODE Adams (Newton and fixed-point) and ARKODE's adaptive Dormand-Prince
-// run over tolerances rtol = atol = 1e-1, 1e-2, ... . Each point goes through the project's
-// driver (analysis/driver.hpp): the same counters, the same divergence detection. Failed and
-// diverged points are written with their status and message and no error (gaps, not drops).
+// Every fixed-step integrator of the registry runs over step counts 1, 2, 4, ... (the
+// linearized implicit ones with CHOLMOD, their default, and with IC(0) CG); CVODE BDF
+// (KLU, GMRES, and GMRES preconditioned by CHOLMOD), CVODE Adams (Newton and fixed-point) and
+// ARKODE's adaptive Dormand-Prince run over tolerances rtol = atol = 1e-1, 1e-2, ... . Each point
+// goes through the project's driver (analysis/driver.hpp): the same counters, the same divergence
+// detection. Failed and diverged points are written with their status and message and no error
+// (gaps, not drops).
 //
 // Error: mixed-max norm (analysis/norms.hpp) at t_end against make_reference() (exact where
 // the problem has one, else CVODE BDF at a tight rtol, its floor estimated from an rtol/10
@@ -128,24 +130,33 @@ struct Variant {
   bool cvode() const { return entry->info.family == Family::reference; }
 };
 
-// Every fixed-step integrator of the registry once; the adaptive ones in the configurations
-// below (an adaptive method not listed runs with its defaults).
+// Every integrator of the registry: in each of its configurations below, or once with its
+// defaults when it has none.
 std::vector<Variant> variants() {
-  const std::vector<std::pair<std::string, std::vector<std::string>>> configurations = {
-      {"cvode-bdf-klu", {"linear_solver=klu"}},
-      {"cvode-bdf-spgmr", {"linear_solver=spgmr"}},
-      {"cvode-adams", {}},
-      {"cvode-adams-fixed-point", {"nonlinear_solver=fixed-point"}},
+  struct Configuration {
+    std::string label, method;
+    std::vector<std::string> options;
+  };
+  const std::vector<Configuration> configurations = {
+      {"cvode-bdf-klu", "cvode-bdf", {"linear_solver=klu"}},
+      {"cvode-bdf-spgmr", "cvode-bdf", {"linear_solver=spgmr"}},
+      // GMRES right-preconditioned by CHOLMOD's factor of the velocity block.
+      {"cvode-bdf-spgmr-cholmod", "cvode-bdf", {"linear_solver=spgmr", "preconditioner=cholmod"}},
+      {"cvode-adams", "cvode-adams", {}},
+      {"cvode-adams-fixed-point", "cvode-adams", {"nonlinear_solver=fixed-point"}},
+      // The linearized implicit methods with their default solver (cholmod) and with IC(0) CG.
+      {"baraff-witkin", "baraff-witkin", {}},
+      {"baraff-witkin-ic", "baraff-witkin", {"solver=ic"}},
+      {"implicit-euler-cg", "implicit-euler-cg", {}},
+      {"implicit-euler-cg-ic", "implicit-euler-cg", {"solver=ic"}},
   };
   std::vector<Variant> list;
   for (const IntegratorEntry& e : integrator_registry()) {
     bool configured = false;
-    for (const auto& [label, options] : configurations) {
-      if (label.starts_with(e.info.name) &&
-          (label.size() == e.info.name.size() || label[e.info.name.size()] == '-')) {
-        list.push_back({label, &e, options});
-        configured = true;
-      }
+    for (const Configuration& c : configurations) {
+      if (c.method != e.info.name) continue;
+      list.push_back({c.label, &e, c.options});
+      configured = true;
     }
     if (!configured) list.push_back({e.info.name, &e, {}});
   }

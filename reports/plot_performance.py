@@ -239,6 +239,126 @@ def work_precision(wp, md, plt, figures):
     md.append("")
 
 
+SOLVER_SIZES = (32, 64, 128, 256)
+
+
+def solver_runs(doc):
+    """(method, solver) -> {n: median entry} from bench_solvers' fall/METHOD/SOLVER/n:N runs."""
+    runs = {}
+    for name, e in medians(doc).items():
+        parts = name.split("/")
+        if len(parts) < 4 or parts[0] != "fall" or not parts[3].startswith("n:"):
+            continue
+        runs.setdefault((parts[1], parts[2]), {})[int(parts[3][2:])] = e
+    return runs
+
+
+def implicit_steps(doc, md, plt, figures, target):
+    """The implicit methods at h = 1/60 (bench/bench_solvers.cpp): the table, the figure and the
+    issue's targets, each from this run."""
+    md.append("## Implicit steps at h = 1/60\n")
+    if doc is None:
+        md.append("Not measured: `reports/data/bench_solvers.json` is missing (scripts/bench.sh "
+                  "writes it).\n")
+        return
+    runs = solver_runs(doc)
+    blas = doc.get("context", {}).get("blas", "?")
+    md.append("bench/bench_solvers.cpp: the default cloth (pinned at two corners, falling from "
+              "rest) at h = 1/60 s, each measurement the first 20 steps of the fall (the "
+              "symbolic analysis outside the timing), so that a solver's refactorization cycle "
+              "is inside it; ms a step, steps and simulated seconds per wall second, CG "
+              "iterations, factorizations and fallbacks a step, and the bytes a particle of the "
+              "solver's storage and of CHOLMOD's factor. Jacobi CG runs up to n = 64 and IC(0) "
+              f"CG up to n = 128 (a step takes seconds beyond). BLAS: {blas}.\n")
+    md.append("| method | solver | n | ms / step | / cholmod | steps / wall s | sim s / wall s | "
+              "CG it / step | factor. / step | fallbacks | solver B / particle | "
+              "factor B / particle |")
+    md.append("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    for (method, solver), by_n in sorted(runs.items()):
+        base = runs.get((method, "cholmod"), {})
+        for n in SOLVER_SIZES:
+            e = by_n.get(n)
+            if e is None:
+                continue
+            if "error" in e:
+                md.append(f"| {method} | {solver} | {n} | failed: {e['error']} |" + " |" * 8)
+                continue
+            b = base.get(n)
+            r = e["seconds"] / b["seconds"] if b and "error" not in b else None
+            md.append(f"| {method} | {solver} | {n} | {e['ms_per_step']:.4g} | {fmt(r)} | "
+                      f"{e['steps_per_wall_s']:.3g} | {e['sim_s_per_wall_s']:.3g} | "
+                      f"{e['cg_iters_per_step']:.3g} | {e['factorizations_per_step']:.3g} | "
+                      f"{e['fallbacks']:.0f} | {e['solver_bytes_per_particle']:.3g} | "
+                      f"{e['factor_bytes_per_particle']:.3g} |")
+    md.append("")
+
+    def ok_sizes(by_n):
+        return [n for n in SOLVER_SIZES if n in by_n and "error" not in by_n[n]]
+
+    exponents = {}
+    for key, by_n in runs.items():
+        ns = ok_sizes(by_n)
+        if len(ns) >= 3:
+            exponents[key] = fit_exponent([n * n for n in ns], [by_n[n]["seconds"] for n in ns])
+    if plt:
+        fig, ax = plt.subplots(figsize=(7, 4.5))
+        for (method, solver), by_n in sorted(runs.items()):
+            ns = ok_sizes(by_n)
+            if not ns:
+                continue
+            label = f"{method} / {solver}"
+            if (method, solver) in exponents:
+                label += f" (slope {exponents[(method, solver)]:.2f})"
+            ax.loglog([n * n for n in ns], [by_n[n]["seconds"] for n in ns], "o-", label=label)
+        ax.axhline(1 / 60, color="grey", lw=0.8, ls="--")
+        ax.text(1024, 1 / 60 * 1.1, "real time (1/60 s a step)", fontsize=7, color="grey")
+        ax.set_xlabel("particles")
+        ax.set_ylabel("wall time per step [s]")
+        ax.set_title("Implicit steps at h = 1/60 on the cloth")
+        ax.legend(fontsize=7)
+        fig.tight_layout()
+        fig.savefig(os.path.join(figures, "performance_implicit_frame_steps.png"), dpi=110)
+        plt.close(fig)
+        md.append("![implicit steps at h = 1/60](figures/performance_implicit_frame_steps.png)\n")
+
+    # The issue's targets, from this run.
+    for (method, solver), by_n in sorted(runs.items()):
+        if solver != "cholmod":
+            continue
+        ran = ok_sizes(by_n)
+        target(f"h = 1/60, {method} / {solver}: sizes of n = 32 .. 256 without a failed step",
+               f"{len(ran)} of {len(SOLVER_SIZES)}", lambda v: v.startswith("4 of"), "4 of 4")
+    for n in (64, 128):
+        base = runs.get(("baraff-witkin", "cholmod"), {}).get(n)
+        best = None
+        for (method, solver), by_n in runs.items():
+            e = by_n.get(n)
+            if method != "baraff-witkin" or solver == "cholmod" or not e or "error" in e:
+                continue
+            if base and "error" not in base:
+                r = e["seconds"] / base["seconds"]
+                if best is None or r < best[0]:
+                    best = (r, solver)
+        target(f"h = 1/60, baraff-witkin n = {n}: fastest other solver"
+               f"{' (' + best[1] + ')' if best else ''} / cholmod refactorizing every step",
+               best[0] if best else None, lambda v: v <= 0.5, "<= 0.5")
+    for key, p in sorted(exponents.items()):
+        ns = ok_sizes(runs[key])
+        target(f"h = 1/60, {key[0]} / {key[1]}: cost exponent in particles, n = {ns[0]} .. "
+               f"{ns[-1]}", p, lambda v: v <= 1.2, "<= 1.2" if ns[-1] == 256 else "reported")
+    for n, goal in ((32, 60), (64, 30)):
+        e = runs.get(("baraff-witkin", "cholmod"), {}).get(n)
+        best = max(((by_n[n]["steps_per_wall_s"], key[1]) for key, by_n in runs.items()
+                    if key[0] == "baraff-witkin" and n in by_n and "error" not in by_n[n]),
+                   default=None)
+        target(f"real time: baraff-witkin n = {n}, steps per wall second, default solver "
+               "(cholmod)", e["steps_per_wall_s"] if e and "error" not in e else None,
+               lambda v, g=goal: v >= g, f">= {goal}")
+        if best:
+            target(f"real time: baraff-witkin n = {n}, steps per wall second, fastest solver "
+                   f"({best[1]})", best[0], lambda v, g=goal: v >= g, f">= {goal}")
+
+
 def main():
     reports = sys.argv[1] if len(sys.argv) > 1 else os.path.dirname(os.path.abspath(__file__))
     data = os.path.join(reports, "data")
@@ -470,10 +590,14 @@ def main():
             target(f"work-precision {case['label']}: our fastest / CVODE's fastest at error "
                    f"{t['error']:g}", t.get("ratio"), lambda v: v <= t["required"],
                    f"<= {t['required']:g}")
+    solvers_doc = load(os.path.join(data, "bench_solvers.json"))
+    solver_section = []
+    implicit_steps(solvers_doc, solver_section, plt, figures, target)
     md.append("")
     md.append("Force results on 2 threads are bitwise those of 1 thread (tests/test_parallel.cpp): "
               "the springs are coloured so that no two in a colour share a particle.\n")
 
+    md.extend(solver_section)
     work_precision(wp, md, plt, figures)
 
     if not plt:

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Builds build/release (scripts/build.sh), runs the benchmark binaries with JSON output into
-# reports/data/, and renders reports/performance.md with its figures. About 11 minutes on a quiet
-# 2-core machine (bench_work_precision about 5 of them); 13.7 minutes at a load average of 6.
+# reports/data/, and renders reports/performance.md with its figures. About 16 minutes on a quiet
+# 2-core machine (bench_work_precision about 5 of them, bench_solvers about 5).
 #   scripts/bench.sh [--quick]     --quick: one repetition, short runs (a check, not a result)
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -64,6 +64,15 @@ echo "== bench_kernels under load ($(nproc) busy loops)" >&2
 stop_busy
 mv "$tmp" "$data/bench_kernels_loaded.json"
 run bench_steps --benchmark_min_time="$(python3 -c "print($min_time / 2)")"
+# The implicit methods at h = 1/60 (about 5 minutes on a quiet machine): each measurement is
+# already 20 steps (3 times that at n = 32), one repetition; --quick: n = 32 only.
+tmp="$(mktemp "$data/.bench_solvers.XXXXXX")"
+echo "== bench_solvers" >&2
+solver_filter='.'
+if [[ "$reps" == 1 ]]; then solver_filter='/n:32/'; fi
+"$bin/bench_solvers" --benchmark_filter="$solver_filter" --benchmark_format=console \
+  --benchmark_out_format=json --benchmark_out="$tmp" --benchmark_repetitions=1 >&2
+mv "$tmp" "$data/bench_solvers.json"
 # Work-precision (a plain program, not a Google Benchmark registration loop): its own
 # repetitions (median of 3 after a warm-up); --quick runs its --smoke sweep instead.
 if [[ -x "$bin/bench_work_precision" ]]; then
