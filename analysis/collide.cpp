@@ -159,13 +159,38 @@ double depth_error(const SoftBodies& s) {
   return worst;
 }
 
-double energy_gain(const SoftBodies& s, double h, double t_end) {
+// The energy gained over one bounce: E when the bodies have parted, over E before they met. E
+// (kinetic, springs, gravity) has no term for the penalty's stored energy, which is zero at
+// both ends only when no point penetrates; so E is taken at the first step after contact with
+// no penetrating point, and the run goes on past t_end (up to kPartingCap t_end) until then.
+// None when the scene starts in contact (press) or the bodies do not part.
+constexpr double kPartingCap = 4.0;
+
+EnergyGain energy_gain(const SoftBodies& s, double h, double t_end) {
+  EnergyGain g;
+  g.dt = h;
+  g.gain = NAN;
+  g.t_parted = NAN;
+  const auto penetrating = [&](const Vec& y) {
+    return !s.contact().contacts_at(y.head(s.dofs())).contacts().empty();
+  };
+  const Vec y0 = s.initial_state();
+  if (penetrating(y0)) return g;
+  const double e0 = *s.energy(y0);
   auto integrator = make_integrator("velocity-verlet");
-  const long steps = std::lround(t_end / h);
-  const RunResult r = integrate(s, *integrator, RunSpec{0.0, t_end, steps});
-  if (r.status != RunStatus::ok) return NAN;
-  const double e0 = *s.energy(s.initial_state());
-  return (*s.energy(r.y_final) - e0) / e0;
+  SteppedRun run(s, *integrator, 0.0, h, y0);
+  const long cap = std::lround(kPartingCap * t_end / h);
+  bool met = false;
+  while (run.step() < cap && run.advance(1) == 1) {
+    if (penetrating(run.y())) {
+      met = true;
+    } else if (met) {
+      g.gain = (*s.energy(run.y()) - e0) / e0;
+      g.t_parted = run.t();
+      return g;
+    }
+  }
+  return g;
 }
 
 long cvode_failures(const SoftBodies& s, double t_end, std::string& status) {
@@ -243,7 +268,7 @@ CollideRow collide_row(const std::string& scene, const std::string& method, bool
   }
   for (int k = 0; k < (quick ? 2 : 3); ++k) {
     const double h = row.dt / std::pow(2.0, k);
-    row.energy_gain.push_back({h, energy_gain(*s, h, setup_.t_end)});
+    row.energy_gain.push_back(energy_gain(*s, h, setup_.t_end));
   }
   std::string cvode_status;
   row.cvode_error_test_failures = cvode_failures(*s, setup_.t_end, cvode_status);

@@ -14,8 +14,11 @@
 //   force_jump         max_k |F_(k+1) - F_k| / max_k |F_k|, F the contact forces on all
 //                      particles after step k (Euclidean norms): a continuous force gives
 //                      O(h), a discontinuous one a jump that does not shrink with h
-//   energy_gain        (E(t_end) - E(0)) / E(0) of the undamped scene (kd = 0; one bounce:
-//                      the bodies meet once by t_end), at h, h/2, h/4 (--quick: h, h/2)
+//   energy_gain        (E(t_p) - E(0)) / E(0) of the undamped scene (kd = 0) over one bounce:
+//                      t_p the first step after contact at which no point penetrates (E has
+//                      no penalty term, so both ends must be free of contact), the run going
+//                      on past t_end up to 4 t_end for it; at h, h/2, h/4 (--quick: h, h/2);
+//                      none (NaN) when the scene starts in contact (press) or never parts
 //   cvode_error_test_failures  CVODE BDF's rejected steps to t_end (default tolerances)
 //
 // Runs: velocity Verlet at h = 0.5 x 2 / omega_bound, omega_bound^2 = max_p (sum of the
@@ -33,7 +36,8 @@ namespace odestudy {
 
 struct EnergyGain {
   double dt = 0.0;
-  double gain = 0.0;
+  double gain = 0.0;      // NaN: not measured (see energy_gain above)
+  double t_parted = 0.0;  // t_p, NaN with the gain
 };
 
 struct CollideRow {

@@ -1,7 +1,9 @@
 // odestudy collide: the naive against the consistent penalty response on the soft-body
 // scenes (analysis/collide.hpp), one row per scene and method.
 #include <fmt/format.h>
+
 #include <fmt/ranges.h>
+#include <cmath>
 
 #include <algorithm>
 #include <iostream>
@@ -18,7 +20,7 @@ template <>
 struct wire::Fields<EnergyGain> {
   template <class Io>
   static void apply(Io& io, EnergyGain& g) {
-    io(g.dt, g.gain);
+    io(g.dt, g.gain, g.t_parted);
   }
 };
 
@@ -44,7 +46,8 @@ struct CollideFlags {
 nlohmann::json row_json(const CollideRow& r) {
   nlohmann::json gains = nlohmann::json::array();
   for (const EnergyGain& g : r.energy_gain)
-    gains.push_back({{"dt", g.dt}, {"gain", json_number(g.gain)}});
+    gains.push_back(
+        {{"dt", g.dt}, {"gain", json_number(g.gain)}, {"t_parted", json_number(g.t_parted)}});
   nlohmann::json parameters = nlohmann::json::object();
   for (const auto& [name, value] : r.parameters) parameters[name] = value;
   parameters["dt"] = r.dt;
@@ -88,7 +91,8 @@ int print_collide(const CollideFlags& f, const std::vector<CollideRow>& rows) {
              "status");
   for (const CollideRow& r : rows) {
     std::vector<std::string> gain;
-    for (const EnergyGain& g : r.energy_gain) gain.push_back(fmt::format("{:.2e}", g.gain));
+    for (const EnergyGain& g : r.energy_gain)
+      gain.push_back(std::isnan(g.gain) ? std::string("-") : fmt::format("{:.2e}", g.gain));
     const std::string gains = fmt::format("{}", fmt::join(gain, " "));
     fmt::print("{:<6} {:<10} {:>11} {:>6} {:>9} {:>10.3g} {:>28} {:>6}  {}\n", r.scene, r.method,
                r.depth_error ? fmt::format("{:.3g}", *r.depth_error) : "-", opt(r.direction_flips),

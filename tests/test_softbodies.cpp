@@ -271,6 +271,18 @@ TEST(SoftBodies, SlowCollideQuickJsonHasEveryRowAndTheExactConsistentDepth) {
     const auto& gains = r.at("energy_gain_per_bounce");
     ASSERT_EQ(gains.size(), 2u);
     EXPECT_DOUBLE_EQ(gains[1].at("dt").get<double>(), 0.5 * gains[0].at("dt").get<double>());
+    // Over one bounce: measured once the bodies have parted (within 4 t_end), none for the
+    // pressed block, which starts in contact.
+    const double t_end = r.at("parameters").at("t_end").get<double>();
+    for (const auto& g : gains) {
+      if (r.at("scene") == "press") {
+        EXPECT_TRUE(g.at("gain").is_null()) << r.dump();
+        EXPECT_TRUE(g.at("t_parted").is_null()) << r.dump();
+      } else if (!g.at("gain").is_null()) {
+        EXPECT_GT(g.at("t_parted").get<double>(), 0.0) << r.dump();
+        EXPECT_LE(g.at("t_parted").get<double>(), 4.0 * t_end + g.at("dt").get<double>());
+      }
+    }
     by[r.at("scene").get<std::string>() + "/" + r.at("method").get<std::string>()] = r;
   }
   for (const char* scene : {"pair", "slab", "press", "self"})
