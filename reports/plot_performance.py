@@ -359,6 +359,88 @@ def implicit_steps(doc, md, plt, figures, target):
                    f"({best[1]})", best[0], lambda v, g=goal: v >= g, f">= {goal}")
 
 
+def collisions(doc, md, target):
+    """The collision library (bench/bench_collision.cpp): broad phase per tet beside brute force
+    and FCL, narrow phase beside CGAL, responses per point, the detection of two bodies; and
+    issue 12's targets, each from this run. Per-item counters are the benchmark thread's CPU
+    time over the items."""
+    md.append("## Collisions\n")
+    if doc is None:
+        md.append("Not measured: `reports/data/bench_collision.json` is missing (scripts/bench.sh "
+                  "writes it).\n")
+        return
+    runs = medians(doc)
+
+    def get(name):
+        e = runs.get(name + "/real_time")
+        return e if e and "error" not in e else None
+
+    sizes = [1000, 3000, 10000, 30000, 100000, 300000]
+    phases = [("broad_phase", "ours: spatial hash, vertices in tet boxes"),
+              ("broad_phase_brute", "brute force"),
+              ("broad_phase_fcl_tree", "FCL dynamic AABB tree"),
+              ("broad_phase_fcl_hash", "FCL spatial hashing"),
+              ("tet_pair_phase", "ours: tet pairs (boxes against boxes)")]
+    md.append("bench/bench_collision.cpp (bench/README.md): one deformed body of n^3 cells split "
+              "into six tets each, testing itself; ns a tet is the benchmark thread's CPU time "
+              "over the tets (the `tets:` in a name is the nominal size; the body "
+              "has the next whole number of cells).\n")
+    md.append("| broad phase | " + " | ".join(f"{n // 1000}k" for n in sizes) + " |")
+    md.append("| --- |" + " --- |" * len(sizes))
+    for name, label in phases:
+        row = [get(f"{name}/tets:{n}") for n in sizes]
+        if not any(row):
+            continue
+        md.append(f"| {label} | " + " | ".join(fmt(e["ns_per_tet"]) if e else "-" for e in row)
+                  + " |")
+    md.append("")
+    ours = [(n, get(f"broad_phase/tets:{n}")) for n in sizes]
+    ours = [(n, e) for n, e in ours if e]
+    md.append("| per item | 1k | 20k |")
+    md.append("| --- | --- | --- |")
+    for name, label, counter in (("vertex_in_tet", "vertex in tet, ns a test", "ns_per_test"),
+                                 ("tet_tet", "tet-tet (ours), ns a test", "ns_per_test"),
+                                 ("tet_tet_cgal", "tet-tet (CGAL do_intersect), ns a test",
+                                  "ns_per_test"),
+                                 ("response", "naive response, ns a point", "ns_per_point")):
+        cells = []
+        for n in (1000, 20000):
+            key = f"{name}/tets:{n}" + ("/consistent:0" if name == "response" else "")
+            e = get(key)
+            cells.append(fmt(e[counter]) if e else "-")
+        md.append(f"| {label} | " + " | ".join(cells) + " |")
+    cells = [get(f"response/tets:{n}/consistent:1") for n in (1000, 20000)]
+    md.append("| consistent response, ns a point | " +
+              " | ".join(fmt(e["ns_per_point"]) if e else "-" for e in cells) + " |")
+    md.append("")
+    detections = [(k[len("detection/"):-len("/real_time")], e) for k, e in sorted(runs.items())
+                  if k.startswith("detection/tets:20000/") and "error" not in e]
+    if detections:
+        md.append("The detection of two pressed bodies of 20k tets each (3 cells deep, or half a "
+                  "cell: `depth_tenths`), ms a call (CPU time):\n")
+        md.append("| configuration | ms a call | penetrating points |")
+        md.append("| --- | --- | --- |")
+        for name, e in detections:
+            md.append(f"| {name} | {fmt(e['ms_per_call'])} | "
+                      f"{fmt(e.get('penetrating_points'))} |")
+        md.append("")
+
+    # Issue 12's targets.
+    big = get("broad_phase/tets:300000")
+    target("collision broad phase at 300k tets, ns a tet (1 core)",
+           big["ns_per_tet"] if big else None, lambda v: v <= 1000, "<= 1000")
+    if len(ours) >= 2:
+        per = [e["ns_per_tet"] for _, e in ours]
+        target(f"collision broad phase, largest / smallest ns a tet over {ours[0][0] // 1000}k .. "
+               f"{ours[-1][0] // 1000}k tets", max(per) / min(per), lambda v: v <= 1.2,
+               "<= 1.2 (linear within 20 %)")
+    for name, e in detections:
+        if name.endswith("depth_tenths:30") and ("self:0/tet_pairs:0/respond:0" in name or
+                                                 "self:1/tet_pairs:1/respond:1" in name):
+            target(f"collision detection of two 20k-tet bodies ({name}), ms a call",
+                   e["ms_per_call"], lambda v: v <= 16, "<= 16")
+
+
 def main():
     reports = sys.argv[1] if len(sys.argv) > 1 else os.path.dirname(os.path.abspath(__file__))
     data = os.path.join(reports, "data")
@@ -593,6 +675,7 @@ def main():
     solvers_doc = load(os.path.join(data, "bench_solvers.json"))
     solver_section = []
     implicit_steps(solvers_doc, solver_section, plt, figures, target)
+    collisions(load(os.path.join(data, "bench_collision.json")), solver_section, target)
     md.append("")
     md.append("Force results on 2 threads are bitwise those of 1 thread (tests/test_parallel.cpp): "
               "the springs are coloured so that no two in a colour share a particle.\n")

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Builds build/release (scripts/build.sh), runs the benchmark binaries with JSON output into
 # reports/data/, and renders reports/performance.md with its figures. About 16 minutes on a quiet
-# 2-core machine (bench_work_precision about 5 of them, bench_solvers about 5).
+# 2-core machine (bench_work_precision about 5 of them, bench_solvers about 5, bench_collision about 1).
 #   scripts/bench.sh [--quick]     --quick: one repetition, short runs (a check, not a result)
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -73,6 +73,7 @@ if [[ "$reps" == 1 ]]; then solver_filter='/n:32/'; fi
 "$bin/bench_solvers" --benchmark_filter="$solver_filter" --benchmark_format=console \
   --benchmark_out_format=json --benchmark_out="$tmp" --benchmark_repetitions=1 >&2
 mv "$tmp" "$data/bench_solvers.json"
+run bench_collision --benchmark_min_time="$min_time"
 # Work-precision (a plain program, not a Google Benchmark registration loop): its own
 # repetitions (median of 3 after a warm-up); --quick runs its --smoke sweep instead.
 if [[ -x "$bin/bench_work_precision" ]]; then
