@@ -37,6 +37,8 @@ find_package(CLI11 REQUIRED)
 # cmake/FindCHOLMOD.cmake, installed with the package for consumers of the static library.
 list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
 odestudy_find_package(CHOLMOD 3 REQUIRED)
+# UMFPACK (SuiteSparse) for the sparse LU of the Newton methods (cmake/FindUMFPACK.cmake).
+odestudy_find_package(UMFPACK 5 REQUIRED)
 find_path(SPECTRA_INCLUDE_DIR Spectra/SymEigsSolver.h REQUIRED)
 if(ODESTUDY_WITH_ODEINT)
   odestudy_find_package(Boost 1.74 QUIET)
@@ -92,7 +94,8 @@ target_link_libraries(odestudy_core
           SUNDIALS::cvode_shared SUNDIALS::arkode_shared SUNDIALS::nvecserial_shared
           SUNDIALS::sunmatrixdense_shared SUNDIALS::sunmatrixsparse_shared
           SUNDIALS::sunlinsoldense_shared SUNDIALS::sunlinsolklu_shared
-          SUNDIALS::sunlinsolpcg_shared SUNDIALS::sunlinsolspgmr_shared CHOLMOD::CHOLMOD)
+          SUNDIALS::sunlinsolpcg_shared SUNDIALS::sunlinsolspgmr_shared CHOLMOD::CHOLMOD
+          UMFPACK::UMFPACK)
 # OpenMP: the cloth kernels and CG products run on all cores (deterministically, see cloth.hpp).
 odestudy_find_package(OpenMP COMPONENTS CXX)
 if(OpenMP_CXX_FOUND)

@@ -1,6 +1,7 @@
 #include "odestudy/integrators/stage_newton.hpp"
 
 #include <fmt/format.h>
+#include <Eigen/UmfPackSupport>
 
 #include <cmath>
 #include <limits>
@@ -12,23 +13,51 @@ std::vector<ParameterSpec> StageNewton::options() {
                                   "Newton converged when |dz|_inf <= tol (1 + |z|_inf)"),
           ParameterSpec::integer("newton_max", 20, 1, 1000, "Newton iteration cap per step"),
           ParameterSpec::choice("jacobian", {"auto", "finite-difference"}, 0,
-                                "auto: analytic when the problem has one")};
+                                "auto: analytic when the problem has one"),
+          ParameterSpec::choice("newton_system", {"auto", "full"}, 0,
+                                "auto: the velocity block (M - theta h D - theta^2 h^2 K) dv = "
+                                "-M g_v - theta h K g_x on mechanical problems with K and D; "
+                                "full: always the 2n system (I - theta h J) dz = -G")};
 }
+
+struct StageNewton::SparseLuOfBlock {
+  Eigen::UmfPackLU<SpMat> lu;
+};
+
+StageNewton::~StageNewton() = default;
 
 StageNewton::StageNewton(const Parameters& o)
     : tol_(o.real("newton_tol")),
       max_iterations_(o.integer("newton_max")),
-      finite_differences_(o.choice("jacobian") == "finite-difference") {}
+      finite_differences_(o.choice("jacobian") == "finite-difference"),
+      full_system_(o.choice("newton_system") == "full"),
+      block_lu_(std::make_unique<SparseLuOfBlock>()) {}
 
 void StageNewton::init(const Problem& p, Eigen::Index n) {
   for (Vec* v : {&u_, &fu_, &g_, &dz_, &fd_u_, &fd_f_}) v->resize(n);
   identity_.resize(n, n);
   identity_.setIdentity();
   if (finite_differences_ || !p.has_jacobian()) fd_dense_.resize(n, n);
-  dense_ = n <= kDenseLimit;
+  // The velocity block needs y = [x; v] and f = [v; M^-1 f(t, x, v)], which is what a
+  // MechanicalProblem is (a mechanical view with its own split, like the rotating field's,
+  // takes the full system), and the exact K and D.
+  const MechanicalSystem* m = p.mechanical();
+  velocity_block_ = !full_system_ && !finite_differences_ && m != nullptr &&
+                    dynamic_cast<const MechanicalProblem*>(&p) != nullptr &&
+                    m->has_force_jacobians() && 2 * m->dofs() == n;
+  const Eigen::Index unknowns = velocity_block_ ? m->dofs() : n;
+  if (velocity_block_) {
+    const Vec& w = m->inverse_mass();
+    mass_ = (w.array() > 0.0).select(w.array().inverse(), 0.0).matrix();
+    b_v_.resize(unknowns);
+    k_g_.resize(unknowns);
+    K_ = SpMat();
+    D_ = SpMat();
+  }
+  dense_ = unknowns <= kDenseLimit;
   if (dense_) {
-    dense_A_.resize(n, n);
-    dense_lu_ = Eigen::PartialPivLU<Eigen::MatrixXd>(n);
+    dense_A_.resize(unknowns, unknowns);
+    dense_lu_ = Eigen::PartialPivLU<Eigen::MatrixXd>(unknowns);
   }
   analyzed_ = false;
   pattern_nnz_ = -1;
@@ -50,6 +79,86 @@ void StageNewton::jacobian(const Problem& p, double t, const Vec& u) {
   J_ = fd_dense_.sparseView();
 }
 
+StepStatus StageNewton::solve_full(double theta, double h, long it, StepStats& stats) {
+  // dG/dz = I - theta h J; small systems take a dense LU (a sparse LU's bookkeeping costs
+  // far more than the arithmetic of a 12 x 12 matrix), larger ones a sparse LU.
+  if (dense_) {
+    dense_A_.setIdentity();
+    dense_A_ -= (theta * h) * J_;
+    dense_lu_.compute(dense_A_);
+    ++stats.linear_solves;
+    if (!(dense_lu_.matrixLU().diagonal().cwiseAbs().minCoeff() > 0.0)) {
+      stats.message = fmt::format("Newton iteration {}: I - {:g} h J is singular", it, theta);
+      return StepStatus::linear_solve_failed;
+    }
+    dz_ = dense_lu_.solve(-g_);
+    return StepStatus::ok;
+  }
+  A_ = identity_ - (theta * h) * J_;
+  if (!analyzed_ || A_.nonZeros() != pattern_nnz_) {
+    lu_.analyzePattern(A_);
+    analyzed_ = true;
+    pattern_nnz_ = A_.nonZeros();
+  }
+  lu_.factorize(A_);
+  ++stats.linear_solves;
+  if (lu_.info() != Eigen::Success) {
+    stats.message = fmt::format("Newton iteration {}: sparse LU of I - {:g} h J failed ({})", it,
+                                theta, lu_.lastErrorMessage());
+    return StepStatus::linear_solve_failed;
+  }
+  dz_ = lu_.solve(-g_);
+  return StepStatus::ok;
+}
+
+bool StageNewton::factorize_velocity_block() {
+  const SpMat& A = A_v_.matrix();
+  if (dense_) {
+    dense_A_.setZero();
+    for (Eigen::Index col = 0; col < A.outerSize(); ++col)
+      for (SpMat::InnerIterator e(A, col); e; ++e) dense_A_(e.row(), e.col()) = e.value();
+    dense_lu_.compute(dense_A_);
+    return dense_lu_.matrixLU().diagonal().cwiseAbs().minCoeff() > 0.0;
+  }
+  block_lu_->lu.factorize(A);
+  return block_lu_->lu.info() == Eigen::Success;
+}
+
+StepStatus StageNewton::solve_velocity_block(const MechanicalSystem& m, double ts, double theta_h,
+                                             long it, StepStats& stats) {
+  const Eigen::Index n = m.dofs();
+  m.force_jacobians(ts, u_.head(n), u_.tail(n), &K_, &D_, Stiffness::exact);
+  // The pattern's maps and symbolic analysis, once (again only if the problem rebuilt K or
+  // D with another pattern, which allocates).
+  if (!analyzed_ || !A_v_.patterns_unchanged(K_, &D_)) {
+    K_.makeCompressed();
+    D_.makeCompressed();
+    A_v_.build(K_, &D_, m.inverse_mass());
+    if (!dense_) block_lu_->lu.analyzePattern(A_v_.matrix());
+    analyzed_ = true;
+  }
+  A_v_.fill(theta_h, K_, &D_);  // M - theta h D - theta^2 h^2 K, fixed DOFs: identity
+  ++stats.linear_solves;
+  if (!factorize_velocity_block()) {
+    stats.message =
+        fmt::format("Newton iteration {}: the LU of M - {:g} D - {:g} K failed (singular)", it,
+                    theta_h, theta_h * theta_h);
+    return StepStatus::linear_solve_failed;
+  }
+  // b = -M g_v - theta h K g_x on free DOFs, -g_v (= 0) on fixed ones
+  const auto g_x = g_.head(n);
+  const auto g_v = g_.tail(n);
+  k_g_.noalias() = K_ * g_x;
+  b_v_ = (mass_.array() > 0.0).select(-mass_.cwiseProduct(g_v) - theta_h * k_g_, -g_v);
+  if (dense_) {
+    dz_.tail(n) = dense_lu_.solve(b_v_);
+  } else {
+    dz_.tail(n) = block_lu_->lu.solve(b_v_);
+  }
+  dz_.head(n) = -g_x + theta_h * dz_.tail(n);  // dx = -g_x + theta h dv
+  return StepStatus::ok;
+}
+
 StepStatus StageNewton::solve(const Problem& p, double t, double h, double theta, const Vec& y,
                               Vec& z, StepStats& stats) {
   const double ts = t + theta * h;
@@ -58,35 +167,14 @@ StepStatus StageNewton::solve(const Problem& p, double t, double h, double theta
     u_ = y + theta * (z - y);  // stage value u = y + theta (z - y)
     p.rhs(ts, u_, fu_);
     g_ = z - y - h * fu_;  // G(z) = z - y - h f(ts, u)
-    jacobian(p, ts, u_);
-    // dG/dz = I - theta h J; small systems take a dense LU (a sparse LU's bookkeeping costs
-    // far more than the arithmetic of a 12 x 12 matrix), larger ones a sparse LU.
-    if (dense_) {
-      dense_A_.setIdentity();
-      dense_A_ -= (theta * h) * J_;
-      dense_lu_.compute(dense_A_);
-      ++stats.linear_solves;
-      if (!(dense_lu_.matrixLU().diagonal().cwiseAbs().minCoeff() > 0.0)) {
-        stats.message = fmt::format("Newton iteration {}: I - {:g} h J is singular", it, theta);
-        return StepStatus::linear_solve_failed;
-      }
-      dz_ = dense_lu_.solve(-g_);
+    StepStatus solved = StepStatus::ok;
+    if (velocity_block_) {
+      solved = solve_velocity_block(*p.mechanical(), ts, theta * h, it, stats);
     } else {
-      A_ = identity_ - (theta * h) * J_;
-      if (!analyzed_ || A_.nonZeros() != pattern_nnz_) {
-        lu_.analyzePattern(A_);
-        analyzed_ = true;
-        pattern_nnz_ = A_.nonZeros();
-      }
-      lu_.factorize(A_);
-      ++stats.linear_solves;
-      if (lu_.info() != Eigen::Success) {
-        stats.message = fmt::format("Newton iteration {}: sparse LU of I - {:g} h J failed ({})",
-                                    it, theta, lu_.lastErrorMessage());
-        return StepStatus::linear_solve_failed;
-      }
-      dz_ = lu_.solve(-g_);
+      jacobian(p, ts, u_);
+      solved = solve_full(theta, h, it, stats);
     }
+    if (solved != StepStatus::ok) return solved;
     z += dz_;
     ++stats.newton_iterations;
     const double step = dz_.lpNorm<Eigen::Infinity>();

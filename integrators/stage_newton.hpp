@@ -8,12 +8,38 @@
 // differences otherwise, and an LU factorization: dense (partial pivoting) up to 64 unknowns,
 // else sparse (Eigen::SparseLU) with its symbolic analysis done once per sparsity pattern.
 // Converged when |dz|_inf <= tol (1 + |z|_inf).
+//
+// Mechanical problems (y = [x; v], f = [v; M^-1 f(t, x, v)], M diagonal) solve the same
+// Newton system through its velocity block (option newton_system=auto; full: the 2n system
+// above). With K = df/dx and D = df/dv exact at u, G = [g_x; g_v] and dz = [dx; dv],
+//
+//   dG/dz = [[I, -theta h I], [-theta h M^-1 K, I - theta h M^-1 D]],
+//
+// the first row gives dx = -g_x + theta h dv, and the second, with dx inserted and
+// multiplied by M,
+//
+//   (M - theta h D - theta^2 h^2 K) dv = -M g_v - theta h K g_x.
+//
+// The same Newton iterates up to round-off (so the same iteration counts) from an LU of
+// half the unknowns and a quarter of the matrix; K is not symmetric (the dampers' position
+// terms), so an LU and not a Cholesky factorization: dense up to 64 DOFs, else UMFPACK's
+// (T. A. Davis, "Algorithm 832: UMFPACK V4.3", ACM TOMS 30(2), 2004) with its symbolic
+// analysis once per pattern; on the cloth's block it factorized 2 to 5 times faster than
+// Eigen::SparseLU and KLU (README, "Newton systems"). The matrix is ImplicitSystemMatrix's
+// (linearized_implicit.hpp) filled with h -> theta h: fixed DOFs (inverse mass 0) have
+// identity rows and columns and right-hand side -g_v, which is exactly 0 there (the
+// predictor z = y starts with g_v = 0 and M^-1 f = 0 keeps it so), so the dropped column
+// terms (M - theta h D - theta^2 h^2 K)_{free, fixed} dv_fixed are exactly 0 too; their
+// positions still move with dx = -g_x + theta h dv.
 #pragma once
 
 #include <Eigen/LU>
 #include <Eigen/SparseLU>
 
+#include <memory>
+
 #include "odestudy/integrators/integrator.hpp"
+#include "odestudy/integrators/linearized_implicit.hpp"
 
 namespace odestudy {
 
@@ -21,6 +47,9 @@ class StageNewton {
  public:
   static std::vector<ParameterSpec> options();
   explicit StageNewton(const Parameters& options);
+  ~StageNewton();
+  StageNewton(const StageNewton&) = delete;
+  StageNewton& operator=(const StageNewton&) = delete;
 
   void init(const Problem& p, Eigen::Index n);
   [[nodiscard]] StepStatus solve(const Problem& p, double t, double h, double theta, const Vec& y,
@@ -28,10 +57,17 @@ class StageNewton {
 
  private:
   void jacobian(const Problem& p, double t, const Vec& u);  // J_ = df/dy(t, u)
+  // dz_ = -(dG/dz)^-1 g_ by the 2n system (dense or sparse LU) or the velocity block.
+  [[nodiscard]] StepStatus solve_full(double theta, double h, long it, StepStats& stats);
+  [[nodiscard]] StepStatus solve_velocity_block(const MechanicalSystem& m, double ts,
+                                                double theta_h, long it, StepStats& stats);
+  // The factorization of the velocity block A_v_ (dense or sparse).
+  [[nodiscard]] bool factorize_velocity_block();
 
   double tol_;
   long max_iterations_;
   bool finite_differences_;
+  bool full_system_;  // newton_system=full
   SpMat J_, A_, identity_;
   Eigen::SparseLU<SpMat> lu_;
   static constexpr Eigen::Index kDenseLimit = 64;  // dense LU up to this many unknowns
@@ -42,6 +78,14 @@ class StageNewton {
   Eigen::Index pattern_nnz_ = -1;
   Vec u_, fu_, g_, dz_, fd_u_, fd_f_;
   Eigen::MatrixXd fd_dense_;
+  // The velocity block (mechanical problems): K, D at u, the matrix M - theta h D -
+  // theta^2 h^2 K and its right-hand side; n dofs.
+  bool velocity_block_ = false;
+  SpMat K_, D_;
+  ImplicitSystemMatrix A_v_;
+  struct SparseLuOfBlock;  // UMFPACK, kept out of this header
+  std::unique_ptr<SparseLuOfBlock> block_lu_;
+  Vec mass_, b_v_, k_g_;
 };
 
 // A one-stage implicit method y_{k+1} = z with G(z) = 0 for a fixed theta.
