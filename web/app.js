@@ -5,6 +5,7 @@
 // and an obstacle, as the server describes them (app/serve/scene.hpp).
 import * as THREE from 'three';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
+import { vertexLitMaterial } from './vertex_lit.js';
 
 const $ = (id) => document.getElementById(id);
 
@@ -53,6 +54,7 @@ const state = {
   drawnSeq: -1, // the seq of the frame drawn last
   received: 0,
   shown: 0,
+  animationFrames: 0,
   shownTimes: [],
   rafTimes: [],
   sceneWaiters: [],
@@ -171,9 +173,9 @@ function buildDrawing(g) {
   let mesh = null;
   if (g.triangles.length > 0) {
     surface.setIndex(g.triangles);
-    const material = keep(new THREE.MeshLambertMaterial({
-      color: 0xeadcb4, side: THREE.DoubleSide,
-    }));
+    // Lambert's diffuse light per vertex: on software WebGL the per-fragment shading of the
+    // surface was the largest cost of a frame (web/vertex_lit.js).
+    const material = keep(vertexLitMaterial(0xeadcb4));
     mesh = new THREE.Mesh(surface, material);
     world.add(mesh);
   }
@@ -312,6 +314,7 @@ window.addEventListener('resize', () => { viewChanged = true; });
 
 function animate(now) {
   requestAnimationFrame(animate);
+  state.animationFrames += 1;
   state.rafTimes.push(now);
   if (state.fresh && drawn && state.frame) {
     state.drawnSeq = state.frame.seq;
@@ -772,6 +775,9 @@ window.__odestudy = {
   get frame() { return state.frame; },
   get received() { return state.received; },
   get shown() { return state.shown; },
+  // requestAnimationFrame callbacks since the page loaded (shown counts those that drew a new
+  // engine frame).
+  get animationFrames() { return state.animationFrames; },
   // The seq of the frame the view shows (it lags the received frame by up to one render).
   get drawnSeq() { return state.drawnSeq; },
   get shownPerSecond() { return state.shownTimes.length; },
