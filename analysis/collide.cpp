@@ -136,6 +136,22 @@ class Midsurface {
     for (Index q : it->second) z += y[3 * q + 2];
     return z / static_cast<double>(it->second.size());
   }
+  // (mean x, mean z) at state y of each column in the row nearest to py, in x's order.
+  std::vector<std::array<double, 2>> row(const Vec& y, double py) const {
+    std::vector<std::array<double, 2>> out;
+    const long j = key(Vec3(lo_, py, 0.0)).second;
+    for (const auto& [k, column] : columns_) {  // ordered by (i, j)
+      if (k.second != j) continue;
+      double x = 0.0, z = 0.0;
+      for (Index q : column) {
+        x += y[3 * q];
+        z += y[3 * q + 2];
+      }
+      const double n = static_cast<double>(column.size());
+      out.push_back({x / n, z / n});
+    }
+    return out;
+  }
 
  private:
   std::pair<long, long> key(const Vec3& p) const {
@@ -176,7 +192,131 @@ long cvode_failures(const SoftBodies& s, double t_end, std::string& status) {
   return dynamic_cast<const CvodeIntegrator&>(*integrator).solver_counters().error_test_failures;
 }
 
+// The polygons (x, z) in which the plane y = y0 cuts the tets of body b at positions x: the
+// crossings of the edges whose ends lie on either side, and the vertices on the plane, sorted
+// by angle about their centroid (a plane cuts a tet in a triangle or a quadrilateral).
+std::vector<std::vector<std::array<double, 2>>> tet_cut(const BodyContact& contact, std::uint32_t b,
+                                                        const Vec& x, double y0) {
+  std::vector<std::vector<std::array<double, 2>>> polygons;
+  for (const auto& tet : contact.bodies()[b].mesh->tets()) {
+    std::array<Vec3, 4> p;
+    std::array<double, 4> d{};
+    for (int a = 0; a < 4; ++a) {
+      p[a] = x.segment<3>(3 * contact.particle(b, tet[a]));
+      d[a] = p[a].y() - y0;
+    }
+    if (*std::min_element(d.begin(), d.end()) >= 0.0 ||
+        *std::max_element(d.begin(), d.end()) <= 0.0)
+      continue;
+    std::vector<std::array<double, 2>> cut;
+    for (int a = 0; a < 4; ++a) {
+      if (d[a] == 0.0) cut.push_back({p[a].x(), p[a].z()});
+      for (int c = a + 1; c < 4; ++c)
+        if (d[a] * d[c] < 0.0) {
+          const Vec3 q = p[a] + d[a] / (d[a] - d[c]) * (p[c] - p[a]);
+          cut.push_back({q.x(), q.z()});
+        }
+    }
+    double cx = 0.0, cz = 0.0;
+    for (const auto& q : cut) {
+      cx += q[0] / static_cast<double>(cut.size());
+      cz += q[1] / static_cast<double>(cut.size());
+    }
+    std::sort(cut.begin(), cut.end(), [&](const auto& u, const auto& v) {
+      return std::atan2(u[1] - cz, u[0] - cx) < std::atan2(v[1] - cz, v[0] - cx);
+    });
+    if (cut.size() >= 3) polygons.push_back(std::move(cut));
+  }
+  return polygons;
+}
+
+CutForce cut_force(const ContactForce& c) {
+  return {c.resolved,
+          c.depth,
+          {c.direction.x(), c.direction.y(), c.direction.z()},
+          {c.force.x(), c.force.y(), c.force.z()}};
+}
+
 }  // namespace
+
+CollideCut collide_cut(bool quick, const std::vector<std::string>& sets, const std::string& run) {
+  const Prepared ran = prepare("slab", run, quick, sets);
+  const auto naive = build(setup("slab", "naive", quick, sets));
+  const auto consistent = build(setup("slab", "consistent", quick, sets));
+  const SoftBodies& s = *ran.problem;
+  const SceneFacts& f = s.facts();
+  const Midsurface mid(s);
+  const Index dofs = s.dofs();
+  const auto& sphere = s.contact().bodies()[0];
+  CollideCut cut;
+  for (const ParameterSpec& spec : s.parameters().specs())
+    cut.parameters.emplace_back(spec.name, s.parameters().text(spec.name));
+  cut.run = run;
+  cut.dt = ran.dt();
+  cut.t_end = ran.setup.t_end;
+  cut.k_contact = f.k_contact;
+  cut.midplane_z = f.midplane_z;
+  cut.thickness = f.thickness;
+  cut.depth_below_top = -HUGE_VAL;
+  Vec deepest;
+  const auto look = [&](long k, const Vec& y) {
+    for (const ContactForce& c : s.contact().contacts_at(y.head(dofs)).contacts()) {
+      if (c.body_p != 0 || c.body_q != 1) continue;
+      const Vec3 p = y.segment<3>(3 * s.contact().particle(0, c.vertex));
+      const auto z_mid = mid.at(y, p.x(), p.y());
+      if (!z_mid) continue;
+      const double below = *z_mid + 0.5 * f.thickness - p.z();
+      if (below > cut.depth_below_top) {
+        cut.depth_below_top = below;
+        cut.step = k;
+        deepest = y;
+      }
+    }
+  };
+  ran.run([&](long k, double, const Vec& y) { look(k, y); });  // k = 0: the initial state
+  if (deepest.size() == 0) {                                   // no contact at all: the start
+    deepest = s.initial_state();
+    cut.depth_below_top = 0.0;
+  }
+  cut.t = static_cast<double>(cut.step) * cut.dt;
+  const Vec x = deepest.head(dofs);
+
+  double y_mean = 0.0;
+  const std::size_t nv = sphere.mesh->vertex_count();
+  for (std::size_t v = 0; v < nv; ++v)
+    y_mean += x[3 * (sphere.first + static_cast<Index>(v)) + 1] / static_cast<double>(nv);
+  cut.plane_y = y_mean;
+  cut.half_width = 0.5 * s.parameters().real("spacing");
+  for (std::uint32_t b = 0; b < 2; ++b) cut.polygons.push_back(tet_cut(s.contact(), b, x, y_mean));
+  cut.midsurface = mid.row(deepest, y_mean);
+
+  std::map<std::pair<std::uint32_t, std::uint32_t>, CutPoint> points;
+  const auto collect = [&](const SoftBodies& problem, std::optional<CutForce> CutPoint::*field) {
+    for (const ContactForce& c : problem.contact().contacts_at(x).contacts()) {
+      const Vec3 p = x.segment<3>(3 * problem.contact().particle(c.body_p, c.vertex));
+      if (std::abs(p.y() - cut.plane_y) > cut.half_width) continue;
+      CutPoint& point = points[{c.body_p, c.vertex}];
+      point.body = c.body_p;
+      point.vertex = c.vertex;
+      point.position = {p.x(), p.y(), p.z()};
+      point.*field = cut_force(c);
+    }
+  };
+  collect(*naive, &CutPoint::naive);
+  collect(*consistent, &CutPoint::consistent);
+  const auto count = [](const std::optional<CutForce>& c, CollideCut::Signs& signs) {
+    if (c && c->force[2] > 0.0) ++signs.up;
+    if (c && c->force[2] < 0.0) ++signs.down;
+  };
+  for (const auto& [key, point] : points) {
+    cut.points.push_back(point);
+    if (point.body != 0) continue;
+    count(point.naive, cut.naive_signs);
+    count(point.consistent, cut.consistent_signs);
+  }
+  cut.positions.assign(x.data(), x.data() + x.size());
+  return cut;
+}
 
 std::vector<std::string> collide_scenes() {
   return {"pair", "slab", "press", "self"};
@@ -187,7 +327,7 @@ void check_collide_scene(const std::string& scene, bool quick,
   build(setup(scene, "consistent", quick, sets));
 }
 
-CollideRow collide_row(const std::string& scene, const std::string& method, bool quick,
+CollideRow collide_run(const std::string& scene, const std::string& method, bool quick,
                        const std::vector<std::string>& sets) {
   const Prepared prepared = prepare(scene, method, quick, sets);
   const Setup& setup_ = prepared.setup;
@@ -241,13 +381,41 @@ CollideRow collide_row(const std::string& scene, const std::string& method, bool
     }
     row.tunnelled_points = below;
   }
-  for (int k = 0; k < (quick ? 2 : 3); ++k) {
-    const double h = row.dt / std::pow(2.0, k);
-    row.energy_gain.push_back({h, energy_gain(*s, h, setup_.t_end)});
-  }
-  std::string cvode_status;
-  row.cvode_error_test_failures = cvode_failures(*s, setup_.t_end, cvode_status);
-  if (!cvode_status.empty() && row.status == "ok") row.status = cvode_status;
+  return row;
+}
+
+int collide_energy_steps(bool quick) {
+  return quick ? 2 : 3;
+}
+
+EnergyGain collide_energy_gain(const std::string& scene, const std::string& method, bool quick,
+                               const std::vector<std::string>& sets, int k) {
+  const Prepared prepared = prepare(scene, method, quick, sets);
+  const double h = prepared.dt() / std::pow(2.0, k);
+  return {h, energy_gain(*prepared.problem, h, prepared.setup.t_end)};
+}
+
+CvodeCount collide_cvode(const std::string& scene, const std::string& method, bool quick,
+                         const std::vector<std::string>& sets) {
+  const Prepared prepared = prepare(scene, method, quick, sets);
+  CvodeCount c;
+  c.error_test_failures = cvode_failures(*prepared.problem, prepared.setup.t_end, c.status);
+  return c;
+}
+
+void complete_row(CollideRow& row, std::vector<EnergyGain> gains, const CvodeCount& cvode) {
+  row.energy_gain = std::move(gains);
+  row.cvode_error_test_failures = cvode.error_test_failures;
+  if (!cvode.status.empty() && row.status == "ok") row.status = cvode.status;
+}
+
+CollideRow collide_row(const std::string& scene, const std::string& method, bool quick,
+                       const std::vector<std::string>& sets) {
+  CollideRow row = collide_run(scene, method, quick, sets);
+  std::vector<EnergyGain> gains;
+  for (int k = 0; k < collide_energy_steps(quick); ++k)
+    gains.push_back(collide_energy_gain(scene, method, quick, sets, k));
+  complete_row(row, std::move(gains), collide_cvode(scene, method, quick, sets));
   return row;
 }
 

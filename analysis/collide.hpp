@@ -23,6 +23,8 @@
 // highest frequency, with the contact's four reactions), rounded down to divide t_end.
 #pragma once
 
+#include <array>
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
@@ -56,8 +58,67 @@ std::vector<std::string> collide_scenes();
 // and response; throws InvalidParameter on a bad one, before anything runs).
 CollideRow collide_row(const std::string& scene, const std::string& method, bool quick,
                        const std::vector<std::string>& sets = {});
+// The row in pieces, for jobs of their own (one velocity Verlet run, one per step size, one
+// CVODE run): the run gives every field but the energy gains and CVODE's count;
+// collide_energy_gain the gain at h / 2^k, k < collide_energy_steps(quick); collide_cvode
+// CVODE's count and its status ("" when it finished); complete_row merges them into the run's
+// row as collide_row does.
+struct CvodeCount {
+  long error_test_failures = 0;
+  std::string status;
+};
+CollideRow collide_run(const std::string& scene, const std::string& method, bool quick,
+                       const std::vector<std::string>& sets = {});
+int collide_energy_steps(bool quick);
+EnergyGain collide_energy_gain(const std::string& scene, const std::string& method, bool quick,
+                               const std::vector<std::string>& sets, int k);
+CvodeCount collide_cvode(const std::string& scene, const std::string& method, bool quick,
+                         const std::vector<std::string>& sets = {});
+void complete_row(CollideRow& row, std::vector<EnergyGain> gains, const CvodeCount& cvode);
 // Builds the scene as collide_row would, runs nothing: throws InvalidParameter where it would.
 void check_collide_scene(const std::string& scene, bool quick,
                          const std::vector<std::string>& sets);
+
+// The notes' picture "inkonsistent / konsistent" from our own run: one state of the slab scene
+// (collide_row's setup), that of the deepest penetration of the run with response `run` (the
+// step at which a sphere vertex in contact with the slab lies deepest below the slab's deformed
+// top, its midsurface at the vertex's column plus half the thickness; the earliest of equals),
+// with both responses evaluated on that same state, cut by the plane y = plane_y through the
+// sphere's centre (the mean of its vertices). The consistent run by default: a state that
+// response itself reaches (the naive run's deepest state has the sphere already pulled into the
+// slab by the naive force), on which the naive field already turns round.
+struct CutForce {
+  bool resolved = false;  // false: unreached (no depth, no force)
+  double depth = 0.0;
+  std::array<double, 3> direction{}, force{};  // r and F = k_contact max(d, 0) r
+};
+struct CutPoint {
+  std::uint32_t body = 0, vertex = 0;  // penetrating vertex `vertex` of body `body` (0: sphere)
+  std::array<double, 3> position{};
+  std::optional<CutForce> naive, consistent;  // none: not a contact of that response
+};
+struct CollideCut {
+  std::vector<std::pair<std::string, std::string>> parameters;  // the slab scene's, name=value
+  std::string run;  // the response of the run whose state is cut
+  double dt = 0.0, t_end = 0.0, k_contact = 0.0;
+  long step = 0;                 // of that run (step 0 the initial state)
+  double t = 0.0;                // step * dt
+  double depth_below_top = 0.0;  // of the deepest sphere vertex in contact at that step [m]
+  double plane_y = 0.0, half_width = 0.0;    // the cut: |y - plane_y| <= half_width (half a cell)
+  double midplane_z = 0.0, thickness = 0.0;  // the slab at rest
+  // The polygons (x, z) in which the plane cuts each body's tets, body 0 the sphere.
+  std::vector<std::vector<std::vector<std::array<double, 2>>>> polygons;
+  // The slab's deformed midsurface along the cut: (mean x, mean z) of each column of its
+  // vertices in the row nearest to plane_y (collide_row's tunnelling reference).
+  std::vector<std::array<double, 2>> midsurface;
+  std::vector<CutPoint> points;  // every contact of either response with |y - plane_y| <= w
+  // Of the sphere's points among them, how many each response pushes up (F_z > 0) and down.
+  struct Signs {
+    long up = 0, down = 0;
+  } naive_signs, consistent_signs;
+  std::vector<double> positions;  // the state's positions x (3 per particle)
+};
+CollideCut collide_cut(bool quick, const std::vector<std::string>& sets = {},
+                       const std::string& run = "consistent");
 
 }  // namespace odestudy

@@ -4,6 +4,7 @@
 #include <fmt/ranges.h>
 
 #include <algorithm>
+#include <cmath>
 #include <iostream>
 
 #include "app/common.hpp"
@@ -32,11 +33,20 @@ struct wire::Fields<CollideRow> {
   }
 };
 
+template <>
+struct wire::Fields<CvodeCount> {
+  template <class Io>
+  static void apply(Io& io, CvodeCount& c) {
+    io(c.error_test_failures, c.status);
+  }
+};
+
 namespace {
 
 struct CollideFlags {
   std::vector<std::string> scenes;
   std::vector<std::string> sets;
+  std::string cut;  // --cut FILE: the slab's cut (analysis/collide.hpp, CollideCut) as JSON
   bool quick = false;
   bool json = false;
 };
@@ -66,11 +76,80 @@ nlohmann::json row_json(const CollideRow& r) {
           {"parameters", parameters}};
 }
 
-// The static cost estimate of a scene's job [s] (app/job_costs.hpp): the slab, hit at 5 m/s,
-// costs most (CVODE on it above all), the others a few seconds; the full meshes about six
-// times --quick.
-double collide_cost(const std::string& scene, bool quick) {
-  return (scene == "slab" ? 50.0 : 3.0) * (quick ? 1.0 : 6.0);
+nlohmann::json cut_json(const CollideCut& c) {
+  const auto force = [](const std::optional<CutForce>& f) {
+    if (!f) return nlohmann::json();
+    return nlohmann::json{{"resolved", f->resolved},
+                          {"depth", f->depth},
+                          {"direction", f->direction},
+                          {"force", f->force}};
+  };
+  nlohmann::json points = nlohmann::json::array();
+  for (const CutPoint& p : c.points)
+    points.push_back({{"body", p.body == 0 ? "sphere" : "slab"},
+                      {"vertex", p.vertex},
+                      {"position", p.position},
+                      {"naive", force(p.naive)},
+                      {"consistent", force(p.consistent)}});
+  nlohmann::json parameters = nlohmann::json::object();
+  for (const auto& [name, value] : c.parameters) parameters[name] = value;
+  const auto signs = [](const CollideCut::Signs& s) {
+    return nlohmann::json{{"up", s.up}, {"down", s.down}};
+  };
+  return {
+      {"scene", "slab"},
+      {"run", c.run},
+      {"step", c.step},
+      {"t", c.t},
+      {"dt", c.dt},
+      {"t_end", c.t_end},
+      {"k_contact", c.k_contact},
+      {"depth_below_top", c.depth_below_top},
+      {"plane_y", c.plane_y},
+      {"half_width", c.half_width},
+      {"midplane_z", c.midplane_z},
+      {"thickness", c.thickness},
+      {"force_signs", {{"naive", signs(c.naive_signs)}, {"consistent", signs(c.consistent_signs)}}},
+      {"polygons", {{"sphere", c.polygons.at(0)}, {"slab", c.polygons.at(1)}}},
+      {"midsurface", c.midsurface},
+      {"points", points},
+      {"parameters", parameters},
+      {"positions", c.positions}};
+}
+
+// A row's jobs: the velocity Verlet run with its measurements, the energy gain at each step
+// size, CVODE's run.
+struct Piece {
+  enum Kind { run, energy, cvode } kind = run;
+  int k = 0;  // energy: the gain at h / 2^k
+};
+std::vector<Piece> row_pieces(bool quick) {
+  std::vector<Piece> pieces = {{Piece::run, 0}};
+  for (int k = 0; k < collide_energy_steps(quick); ++k) pieces.push_back({Piece::energy, k});
+  pieces.push_back({Piece::cvode, 0});
+  return pieces;
+}
+
+// The static cost estimates of a piece [s] (app/job_costs.hpp), from one timed `collide
+// --quick` (the full meshes about six times that): the slab, hit at 5 m/s, costs most, CVODE
+// on it above all; the others a few seconds; an energy run at h / 2^k costs 2^k runs at h.
+double piece_cost(const std::string& scene, const Piece& p, bool quick) {
+  const double run = scene == "slab" ? 2.0 : 0.3;
+  const double cost = p.kind == Piece::run      ? run
+                      : p.kind == Piece::energy ? 0.5 * run * std::pow(2.0, p.k)
+                                                : (scene == "slab" ? 40.0 : 2.0);
+  return cost * (quick ? 1.0 : 6.0);
+}
+
+std::string piece_label(const std::string& scene, const char* method, const Piece& p) {
+  if (p.kind == Piece::run) return fmt::format("collide {} {}", scene, method);
+  if (p.kind == Piece::cvode) return fmt::format("collide {} {} cvode", scene, method);
+  return fmt::format("collide {} {} energy h/{}", scene, method, 1 << p.k);
+}
+
+// The cut: one velocity Verlet run of the slab and two evaluations.
+double cut_cost(bool quick) {
+  return quick ? 3.0 : 18.0;
 }
 
 int print_collide(const CollideFlags& f, const std::vector<CollideRow>& rows) {
@@ -100,7 +179,7 @@ int print_collide(const CollideFlags& f, const std::vector<CollideRow>& rows) {
   return 0;
 }
 
-// One job per (scene, method).
+// Per (scene, method) the jobs of row_pieces; --cut one more.
 Plan collide_plan(const CollideFlags& f) {
   const std::vector<std::string> known = collide_scenes();
   for (const std::string& s : f.scenes)
@@ -115,8 +194,12 @@ Plan collide_plan(const CollideFlags& f) {
   auto st = std::make_shared<State>();
   st->flags = f;
   st->scenes = f.scenes.empty() ? known : f.scenes;
-  // A bad --set exits 2 here, before any job runs.
-  for (const std::string& scene : st->scenes) {
+  // A bad --set exits 2 here, before any job runs (the cut's slab too); a --cut that cannot be
+  // written in the plan's prepare.
+  std::vector<std::string> checked = st->scenes;
+  if (!f.cut.empty() && std::find(checked.begin(), checked.end(), "slab") == checked.end())
+    checked.push_back("slab");
+  for (const std::string& scene : checked) {
     try {
       check_collide_scene(scene, f.quick, f.sets);
     } catch (const InvalidParameter& e) {
@@ -124,24 +207,62 @@ Plan collide_plan(const CollideFlags& f) {
     }
   }
   static constexpr const char* kMethods[] = {"naive", "consistent"};
+  const std::vector<Piece> pieces = row_pieces(f.quick);
+  const std::size_t per_row = pieces.size();
   Plan plan;
   plan.what = "collide";
   for (const std::string& scene : st->scenes)
     for (const char* method : kMethods)
-      plan.jobs.push_back(
-          {fmt::format("collide {} {}", scene, method), collide_cost(scene, f.quick), {}});
-  plan.run = [st](std::size_t i, const std::vector<const Bytes*>&) {
-    const std::string& scene = st->scenes[i / 2];
-    const char* method = kMethods[i % 2];
-    st->progress.step(2 * st->scenes.size(), fmt::format("collide {} {}", scene, method));
-    return wire::encode(collide_row(scene, method, st->flags.quick, st->flags.sets));
+      for (const Piece& p : pieces)
+        plan.jobs.push_back({piece_label(scene, method, p), piece_cost(scene, p, f.quick), {}});
+  const std::size_t rows = plan.jobs.size() / per_row;
+  if (!f.cut.empty()) plan.jobs.push_back({"collide slab cut", cut_cost(f.quick), {}});
+  const std::size_t total = plan.jobs.size();
+  plan.run = [st, pieces, rows, total](std::size_t i, const std::vector<const Bytes*>&) {
+    const bool quick = st->flags.quick;
+    const auto& sets = st->flags.sets;
+    if (i == rows * pieces.size()) {
+      st->progress.step(total, "collide slab cut");
+      return wire::encode(cut_json(collide_cut(quick, sets)).dump(1));
+    }
+    const std::size_t row = i / pieces.size();
+    const std::string& scene = st->scenes[row / 2];
+    const char* method = kMethods[row % 2];
+    const Piece& p = pieces[i % pieces.size()];
+    st->progress.step(total, piece_label(scene, method, p));
+    switch (p.kind) {
+      case Piece::run:
+        return wire::encode(collide_run(scene, method, quick, sets));
+      case Piece::energy:
+        return wire::encode(collide_energy_gain(scene, method, quick, sets, p.k));
+      case Piece::cvode:
+        break;
+    }
+    return wire::encode(collide_cvode(scene, method, quick, sets));
   };
-  plan.finish = [st](std::vector<JobResult>& results, const RunInfo&) {
+  plan.prepare = [st] {
+    if (!st->flags.cut.empty()) AtomicFile probe("--cut", st->flags.cut);  // writable, or exit 2
+  };
+  plan.finish = [st, pieces, rows](std::vector<JobResult>& results, const RunInfo&) {
     st->progress.done();
     throw_on_failure(results);
-    std::vector<CollideRow> rows;
-    for (const JobResult& r : results) rows.push_back(wire::decode<CollideRow>(r.bytes));
-    return print_collide(st->flags, rows);
+    std::vector<CollideRow> printed;
+    for (std::size_t r = 0; r < rows; ++r) {
+      const std::size_t first = r * pieces.size();
+      CollideRow row = wire::decode<CollideRow>(results[first].bytes);
+      std::vector<EnergyGain> gains;
+      for (std::size_t k = 1; k + 1 < pieces.size(); ++k)
+        gains.push_back(wire::decode<EnergyGain>(results[first + k].bytes));
+      complete_row(row, std::move(gains),
+                   wire::decode<CvodeCount>(results[first + pieces.size() - 1].bytes));
+      printed.push_back(std::move(row));
+    }
+    if (!st->flags.cut.empty()) {
+      AtomicFile cut("--cut", st->flags.cut);
+      cut.stream() << wire::decode<std::string>(results[rows * pieces.size()].bytes) << "\n";
+      cut.commit();
+    }
+    return print_collide(st->flags, printed);
   };
   return plan;
 }
@@ -157,6 +278,9 @@ Action add_collide(CLI::App& app) {
                   "NAME=VALUE: a softbodies parameter over the scene's own (repeatable; not "
                   "scene or response)");
   cmd->add_flag("--quick", f->quick, "Coarser meshes (3 cm), two step sizes for the energy");
+  cmd->add_option("--cut", f->cut,
+                  "Also write the slab's state of deepest penetration in the consistent run, cut "
+                  "through the sphere, with both responses' forces on it, as JSON to this file");
   cmd->add_flag("--json", f->json, "Machine-readable output on stdout: {\"rows\": [...]}");
   return planned_action(cmd, [f] { return collide_plan(*f); });
 }

@@ -115,7 +115,7 @@ int wait_child(pid_t pid) {
 
 // The flags whose value is a file the command writes (a new one goes here).
 const std::vector<std::string>& output_flags() {
-  static const std::vector<std::string> flags = {"--trajectory", "--csv", "--surface"};
+  static const std::vector<std::string> flags = {"--trajectory", "--csv", "--surface", "--cut"};
   return flags;
 }
 

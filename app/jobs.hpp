@@ -120,7 +120,7 @@ int execute(const Plan& plan, const JobSettings& settings);
 Plan plan_of(const std::vector<std::string>& args);
 
 // The files a command line writes besides stdout (--trajectory, --csv, --surface and the
-// triangles beside it), as named there.
+// triangles beside it, collide's --cut), as named there.
 std::vector<std::string> output_files(const std::vector<std::string>& args);
 
 // One plan of several: the jobs of all, needs renumbered. first[k] is the index of plan k's

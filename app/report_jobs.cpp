@@ -57,6 +57,13 @@ class JobList {
     args.insert(args.end(), {"--surface", file(name + "_surface.csv")});
     trajectory(part, name, std::move(args));
   }
+  // A command printing JSON that also writes a file: `odestudy ARGS FLAG FILE --json >
+  // NAME.json` (collide's --cut).
+  void json_with_file(const std::string& part, const std::string& name, Args args,
+                      const std::string& flag, const std::string& file_name) {
+    args.insert(args.end(), {flag, file(file_name)});
+    json(part, name, std::move(args));
+  }
   // Any other command printing JSON: `odestudy ARGS --json > NAME.json`.
   void json(const std::string& part, const std::string& name, Args args) {
     args.push_back("--json");
@@ -266,6 +273,17 @@ void softbody_jobs(JobList& j) {
                                           "--every", fmt::format("{}", std::max(steps / 80, 1L))}));
 }
 
+// The collisions page: collide's rows (naive against consistent on its scenes, --quick meshes)
+// and the slab's cut at the naive run's deepest penetration, both responses' forces on it.
+// --quick report: the pressed block's rows only (about 9 s of processor time, nearly all CVODE;
+// the slab's rows cost 75 s, its CVODE runs) and the cut, which runs the slab with velocity
+// Verlet alone (under a second).
+void collisions_jobs(JobList& j) {
+  Args args = {"collide", "--quick"};
+  if (j.quick()) args.insert(args.end(), {"--scene", "press"});
+  j.json_with_file("collisions", "collide", args, "--cut", "collide_cut.json");
+}
+
 }  // namespace
 
 std::vector<Job> report_jobs(bool quick, const fs::path& data) {
@@ -275,6 +293,7 @@ std::vector<Job> report_jobs(bool quick, const fs::path& data) {
   energy_jobs(j);
   cloth_jobs(j);
   softbody_jobs(j);
+  collisions_jobs(j);
   return j.take();
 }
 

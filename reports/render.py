@@ -19,6 +19,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from pagekit import (HAVE_MPL, GENERATED, Data, Derived, Page, atomic_write, finish,  # noqa: E402
                      fmt, legend_outside, method_style, table)
+from page_collisions import collisions_page  # noqa: E402
 from page_softbody import softbody_page  # noqa: E402
 
 if HAVE_MPL:
@@ -1665,7 +1666,8 @@ def main():
         print("usage: render.py DIR", file=sys.stderr)
         return 2
     root = sys.argv[1]
-    makers = (convergence_page, stability_page, energy_page, cloth_page, softbody_page)
+    makers = (convergence_page, stability_page, energy_page, cloth_page, softbody_page,
+              collisions_page)
     # The pages share nothing but the data they read: each is drawn in a process of its own, as
     # many at a time as there are processors to run them (the figures take nearly all of the
     # time, the cloth page's about half, so it starts first). The files are those of one

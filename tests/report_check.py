@@ -159,7 +159,7 @@ def run_command(command, odestudy, sweeps):
     args[0] = os.path.abspath(odestudy)  # the command runs in its scratch directory
     if sweeps == "quick" and args[1] in SWEEPS and "--quick" not in args:
         args.append("--quick")
-    files = [args[i + 1] for i, a in enumerate(args) if a in ("--trajectory", "--csv", "--surface")]
+    files = [args[i + 1] for i, a in enumerate(args) if a in ("--trajectory", "--csv", "--surface", "--cut")]
     files += [os.path.splitext(args[i + 1])[0] + ".triangles.csv"
               for i, a in enumerate(args) if a == "--surface"]
     with tempfile.TemporaryDirectory(prefix="odestudy_command_") as scratch:

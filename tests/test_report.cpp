@@ -29,7 +29,7 @@ TEST(Report, QuickReportLinksOnlyWellFormedFiles) {
   ASSERT_EQ(o.code, 0) << o.out << o.err;
 
   const std::vector<std::string> pages = {"README.md", "convergence.md", "stability.md",
-                                          "energy.md", "cloth.md"};
+                                          "energy.md", "cloth.md",       "collisions.md"};
   std::set<std::string> linked;
   const std::regex link(R"(\]\(([^)#]+)\))");
   for (const auto& page : pages) {
