@@ -29,6 +29,31 @@ import os
 
 from formulas import evaluate
 
+
+
+def _share_mathtext_parses():
+    """Every tick label of a log axis is mathtext ($10^{-3}$), and matplotlib keeps its parses
+    per renderer (the last 50 of each): every drawing of a figure (the layout pass, the PNG; the
+    SVG has its own kind) made a new renderer and parsed all its labels again, a tenth of the
+    rendering time. The parse is a function of the kind of output, the text, the dpi and the
+    font alone, so one memo for the process changes no pixel. Left as it is when matplotlib's
+    internals differ from those of the version this was written for (3.6)."""
+    from matplotlib import mathtext
+
+    parse = getattr(getattr(mathtext.MathTextParser, "_parse_cached", None), "__wrapped__", None)
+    if parse is None:
+        return
+    memo = {}
+
+    def parse_shared(self, s, dpi, prop):
+        key = (self._output_type, s, dpi, prop)
+        if key not in memo:
+            memo[key] = parse(self, s, dpi, prop)
+        return memo[key]
+
+    mathtext.MathTextParser._parse_cached = parse_shared
+
+
 try:
     import matplotlib
 
@@ -37,6 +62,7 @@ try:
 
     matplotlib.rcParams["svg.hashsalt"] = "odestudy"  # reproducible SVG ids
     matplotlib.rcParams["font.size"] = 9
+    _share_mathtext_parses()
     HAVE_MPL = True
 except ImportError:  # pragma: no cover - depends on the machine
     HAVE_MPL = False
@@ -307,11 +333,12 @@ class Page:
         path = f"figures/{name}.png"
         folder = os.path.join(self.data.root, "figures")
         os.makedirs(folder, exist_ok=True)
-        # The tight box from one drawing, for both files: bbox_inches="tight" would draw the
+        # The tight box from one layout pass, for both files: bbox_inches="tight" would draw the
         # figure once more per file to find it (drawing is nearly all of the rendering time). The
-        # box needs the drawing: 3D axes place their labels only when drawn.
+        # box needs the layout (3D axes place their labels only when drawn), not the pixels:
+        # draw_without_rendering lays every artist out and rasterizes nothing.
         fig.dpi = 110
-        fig.canvas.draw()
+        fig.draw_without_rendering()
         box = fig.get_tightbbox(fig.canvas.get_renderer()).padded(0.1)
         for ext in ("png", "svg"):
             target = os.path.join(folder, f"{name}.{ext}")
