@@ -170,10 +170,12 @@ def collisions_page(data):
             "vertex between consecutive steps in contact), *tunnelled* (the slab: sphere "
             "vertices below the slab's deformed midsurface at the end), *force jump* (the "
             "largest change of the contact forces in one step over their largest value: "
-            "continuous forces give O(h)), *energy gain* ((E(t_end) − E(0)) / E(0) of the "
-            "undamped bounce at h, h/2, ...), *CVODE netf* (CVODE's error-test failures: a "
-            "discontinuous force shows there). A dash: the quantity does not apply to the "
-            "scene.")
+            "continuous forces give O(h)), *energy gain* ((E(t_p) − E(0)) / E(0) of the "
+            "undamped bounce at h, h/2, ..., t_p the first step after contact at which no "
+            "point penetrates, up to 4 t_end: E has no term for the penalty's stored energy, "
+            "which is zero only there; a dash where the scene starts in contact or the bodies "
+            "do not part), *CVODE netf* (CVODE's error-test failures: a discontinuous force "
+            "shows there). A dash elsewhere: the quantity does not apply to the scene.")
         s.table(["scene", "method", "depth error", "flips", "tunnelled", "force jump",
                  "energy gain at h, h/2, ...", "CVODE netf", "h [s]", "status"],
                 [[r["scene"], r["method"], r.get("depth_error"), r.get("direction_flips"),

@@ -677,8 +677,21 @@ def main():
     implicit_steps(solvers_doc, solver_section, plt, figures, target)
     collisions(load(os.path.join(data, "bench_collision.json")), solver_section, target)
     md.append("")
+    md.append("Where a target is missed, what was tried is written beside the code it measures: "
+              "the kernels against their plain references in [bench/README.md](../bench/README.md"
+              "#kernels-against-plain-references) (structure of arrays in mesh order, no "
+              "colouring, per-particle gathers, and the variants measured before); the linear "
+              "solvers at h = 1/60 (IC(0), CHOLMOD, a factor reused as preconditioner, Jacobi) "
+              "in the README's [Linear solvers](../README.md#linear-solvers-of-implicit-euler-cg-"
+              "and-baraff-witkin) and the Newton methods' velocity-block solve in its [Newton "
+              "systems](../README.md#newton-systems-of-implicit-euler-and-implicit-midpoint) "
+              "(their full Newton does not converge at h = 1/60 on the cloth); the threads "
+              "under load (passive OpenMP waiting) in `problems/network/parallel.hpp`; the "
+              "collision library in the README's [Collisions](../README.md#collisions-collision)."
+              "\n")
     md.append("Force results on 2 threads are bitwise those of 1 thread (tests/test_parallel.cpp): "
-              "the springs are coloured so that no two in a colour share a particle.\n")
+              "every particle sums its springs' contributions in increasing spring order on any "
+              "number of threads (problems/network/spring_network.hpp).\n")
 
     md.extend(solver_section)
     work_precision(wp, md, plt, figures)

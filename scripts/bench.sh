@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Builds build/release (scripts/build.sh), runs the benchmark binaries with JSON output into
-# reports/data/, and renders reports/performance.md with its figures. About 16 minutes on a quiet
-# 2-core machine (bench_work_precision about 5 of them, bench_solvers about 5, bench_collision about 1).
+# reports/data/, and renders reports/performance.md with its figures. About 25 minutes on a quiet
+# 2-core machine (bench_solvers about 13 of them, its factor-pcg at n = 256 alone 6;
+# bench_work_precision about 6).
 #   scripts/bench.sh [--quick]     --quick: one repetition, short runs (a check, not a result)
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -64,7 +65,7 @@ echo "== bench_kernels under load ($(nproc) busy loops)" >&2
 stop_busy
 mv "$tmp" "$data/bench_kernels_loaded.json"
 run bench_steps --benchmark_min_time="$(python3 -c "print($min_time / 2)")"
-# The implicit methods at h = 1/60 (about 5 minutes on a quiet machine): each measurement is
+# The implicit methods at h = 1/60 (about 13 minutes on a quiet machine): each measurement is
 # already 20 steps (3 times that at n = 32), one repetition; --quick: n = 32 only.
 tmp="$(mktemp "$data/.bench_solvers.XXXXXX")"
 echo "== bench_solvers" >&2
