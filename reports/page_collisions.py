@@ -203,11 +203,15 @@ def collisions_page(data):
                 "its top get the distance to the side).")
         # Velocity Verlet's own energy error would fall by four per halving of h: a gain that
         # keeps more than half its size at the smallest h is the force's, not the method's.
-        if all(abs(r["energy_gain_per_bounce"][-1]["gain"]) > 0.5 * abs(r["energy_gain_per_bounce"][0]["gain"])
-               for r in rows.value):
+        # Rows without a gain (a scene that starts in contact, bodies that never part) say
+        # nothing either way.
+        measured = [r["energy_gain_per_bounce"] for r in rows.value
+                    if len(r["energy_gain_per_bounce"]) >= 2 and
+                    all(g["gain"] is not None for g in r["energy_gain_per_bounce"])]
+        if measured and all(abs(g[-1]["gain"]) > 0.5 * abs(g[0]["gain"]) for g in measured):
             parts.append(
                 "What the table does not show: the energy gain per bounce going to zero as h "
-                "shrinks. In every row it keeps more than half its size from the largest step to "
+                "shrinks. In every row that measures it, it keeps more than half its size from the largest step to "
                 "the smallest, for either response: the penalty force is not the gradient of a "
                 "potential (d is not), so the gain is the force's own, not the integrator's "
                 "error.")
