@@ -255,6 +255,13 @@ std::vector<std::vector<std::array<double, 2>>> tet_cut(const BodyContact& conta
   return polygons;
 }
 
+// The problem's parameters as (name, value as typed), in the order of their specs.
+std::vector<std::pair<std::string, std::string>> parameter_texts(const Parameters& p) {
+  std::vector<std::pair<std::string, std::string>> out;
+  for (const ParameterSpec& spec : p.specs()) out.emplace_back(spec.name, p.text(spec.name));
+  return out;
+}
+
 CutForce cut_force(const ContactForce& c) {
   return {c.resolved,
           c.depth,
@@ -266,16 +273,17 @@ CutForce cut_force(const ContactForce& c) {
 
 CollideCut collide_cut(bool quick, const std::vector<std::string>& sets, const std::string& run) {
   const Prepared ran = prepare("slab", run, quick, sets);
-  const auto naive = build(setup("slab", "naive", quick, sets));
-  const auto consistent = build(setup("slab", "consistent", quick, sets));
+  // The other response's problem; the run's own serves its response.
+  const auto other = build(setup("slab", run == "naive" ? "consistent" : "naive", quick, sets));
   const SoftBodies& s = *ran.problem;
+  const SoftBodies& naive = run == "naive" ? s : *other;
+  const SoftBodies& consistent = run == "naive" ? *other : s;
   const SceneFacts& f = s.facts();
   const Midsurface mid(s);
   const Index dofs = s.dofs();
   const auto& sphere = s.contact().bodies()[0];
   CollideCut cut;
-  for (const ParameterSpec& spec : s.parameters().specs())
-    cut.parameters.emplace_back(spec.name, s.parameters().text(spec.name));
+  cut.parameters = parameter_texts(s.parameters());
   cut.run = run;
   cut.dt = ran.dt();
   cut.t_end = ran.setup.t_end;
@@ -327,8 +335,8 @@ CollideCut collide_cut(bool quick, const std::vector<std::string>& sets, const s
       point.*field = cut_force(c);
     }
   };
-  collect(*naive, &CutPoint::naive);
-  collect(*consistent, &CutPoint::consistent);
+  collect(naive, &CutPoint::naive);
+  collect(consistent, &CutPoint::consistent);
   const auto count = [](const std::optional<CutForce>& c, CollideCut::Signs& signs) {
     if (c && c->force[2] > 0.0) ++signs.up;
     if (c && c->force[2] < 0.0) ++signs.down;
@@ -363,8 +371,7 @@ CollideRow collide_run(const std::string& scene, const std::string& method, bool
   row.status = "ok";
   row.t_end = setup_.t_end;
   row.k_contact = s->facts().k_contact;
-  for (const ParameterSpec& spec : s->parameters().specs())
-    row.parameters.emplace_back(spec.name, s->parameters().text(spec.name));
+  row.parameters = parameter_texts(s->parameters());
   row.dt = prepared.dt();
   if (scene == "press") row.depth_error = depth_error(*s);
 

@@ -118,11 +118,22 @@ def wp_figure(case, plt, path):
     plt.close(fig)
 
 
+def save_figure(fig, plt, figures, name, alt, md):
+    """figures/NAME.png of a laid-out figure, linked from the page with its alt text."""
+    fig.tight_layout()
+    fig.savefig(os.path.join(figures, f"{name}.png"), dpi=110)
+    plt.close(fig)
+    md.append(f"![{alt}](figures/{name}.png)\n")
+
+
+def not_measured(md, name):
+    md.append(f"Not measured: `reports/data/{name}` is missing (`scripts/bench.sh` writes it).\n")
+
+
 def work_precision(wp, md, plt, figures):
     md.append("## Work-precision\n")
     if wp is None:
-        md.append("Not measured: `reports/data/bench_work_precision.json` is missing "
-                  "(`scripts/bench.sh` writes it).\n")
+        not_measured(md, "bench_work_precision.json")
         return
     timing, limits = wp["timing"], wp["limits"]
     md.append(f"Rendered from `reports/data/bench_work_precision.json` (bench/bench_work_precision.cpp"
@@ -258,8 +269,7 @@ def implicit_steps(doc, md, plt, figures, target):
     issue's targets, each from this run."""
     md.append("## Implicit steps at h = 1/60\n")
     if doc is None:
-        md.append("Not measured: `reports/data/bench_solvers.json` is missing (scripts/bench.sh "
-                  "writes it).\n")
+        not_measured(md, "bench_solvers.json")
         return
     runs = solver_runs(doc)
     blas = doc.get("context", {}).get("blas", "?")
@@ -316,10 +326,8 @@ def implicit_steps(doc, md, plt, figures, target):
         ax.set_ylabel("wall time per step [s]")
         ax.set_title("Implicit steps at h = 1/60 on the cloth")
         ax.legend(fontsize=7)
-        fig.tight_layout()
-        fig.savefig(os.path.join(figures, "performance_implicit_frame_steps.png"), dpi=110)
-        plt.close(fig)
-        md.append("![implicit steps at h = 1/60](figures/performance_implicit_frame_steps.png)\n")
+        save_figure(fig, plt, figures, "performance_implicit_frame_steps",
+                    "implicit steps at h = 1/60", md)
 
     # The issue's targets, from this run.
     for (method, solver), by_n in sorted(runs.items()):
@@ -366,8 +374,7 @@ def collisions(doc, md, target):
     time over the items."""
     md.append("## Collisions\n")
     if doc is None:
-        md.append("Not measured: `reports/data/bench_collision.json` is missing (scripts/bench.sh "
-                  "writes it).\n")
+        not_measured(md, "bench_collision.json")
         return
     runs = medians(doc)
 
@@ -547,10 +554,7 @@ def main():
         ax.set_ylim(0, 1.1)
         ax.set_title("Fraction of the roofline floor, 1 thread")
         ax.legend(fontsize=8)
-        fig.tight_layout()
-        fig.savefig(os.path.join(figures, "performance_roofline.png"), dpi=110)
-        plt.close(fig)
-        md.append("![roofline fractions](figures/performance_roofline.png)\n")
+        save_figure(fig, plt, figures, "performance_roofline", "roofline fractions", md)
 
     # Steps.
     methods = []
@@ -614,10 +618,7 @@ def main():
         ax.set_ylabel("time per step() call [s]")
         ax.set_title("Cost per step on the cloth (n = 16 .. 256)")
         ax.legend(fontsize=6, ncol=2)
-        fig.tight_layout()
-        fig.savefig(os.path.join(figures, "performance_steps.png"), dpi=110)
-        plt.close(fig)
-        md.append("![cost per step](figures/performance_steps.png)\n")
+        save_figure(fig, plt, figures, "performance_steps", "cost per step", md)
 
     # Ratios and targets.
     def ratio(a, b):
