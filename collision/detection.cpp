@@ -92,7 +92,7 @@ void CollisionDetector::prepare(std::span<const BodyState> bodies) {
                                   ? settings_.table_size
                                   : next_prime(2 * std::max<std::size_t>(vertices, 1));
     points_.configure(l, table);
-    tet_boxes_.configure(l, table);
+    tet_boxes_.configure(table);
   }
 }
 
@@ -124,13 +124,14 @@ void CollisionDetector::detect(std::span<const BodyState> bodies) {
   counters_.penetrating_points = contacts_.size();
 
   if (settings_.tet_pairs) {
-    for_each_tet_pair_candidate(
-        bodies, [&](std::uint32_t ba, std::uint32_t ta, std::uint32_t bb, std::uint32_t tb) {
-          ++counters_.tet_candidates;
-          if (tets_intersect(tet_positions(bodies[ba], ta), tet_positions(bodies[bb], tb))) {
-            tet_pairs_.push_back({ba, ta, bb, tb});
-          }
-        });
+    for_each_tet_pair_slots(bodies, true, [&](std::uint32_t k, std::uint32_t m) {
+      ++counters_.tet_candidates;
+      if (!tets_intersect(tet_shapes_[k], tet_shapes_[m])) return;
+      const std::uint32_t a = std::min(tet_slot_id_[k], tet_slot_id_[m]);
+      const std::uint32_t c = std::max(tet_slot_id_[k], tet_slot_id_[m]);
+      const std::uint32_t ba = tet_body_[a], bc = tet_body_[c];
+      tet_pairs_.push_back({ba, a - tet_offset_[ba], bc, c - tet_offset_[bc]});
+    });
     std::sort(tet_pairs_.begin(), tet_pairs_.end());
     counters_.intersecting_tet_pairs = tet_pairs_.size();
   }

@@ -16,9 +16,12 @@
 // several tets of Q (on a shared face) keeps the tet of smallest index, so the result does not
 // depend on the table size, the cell size or the visiting order.
 //
-// Tet pairs (the notes' exact tet-tet test, optional): every tet's box is stored in the cells
-// it covers (BoxHash), every tet queries its box, and each pair of tets whose boxes overlap
-// is a candidate once; candidates get the exact test.
+// Tet pairs (the notes' exact tet-tet test, optional): every tet's box is stored in the cell
+// of its lower corner (BoxPairHash, a cell as wide as the widest box, so that each
+// overlapping pair is found once, from one side), and each pair of tets whose boxes overlap
+// is a candidate; candidates get the separating-plane filter (TetShape: the face normals and
+// extents computed once a tet and call, not once a pair), and those it does not reject the
+// exact test. The filter only rejects disjoint pairs, so the pairs found are the exact test's.
 //
 // Exclusions: vertices and tets of two different bodies are always tested. Within one body
 // (only when its self_collision is set) a tet is not tested against its own vertices, which
@@ -148,7 +151,14 @@ class CollisionDetector {
 
   DetectionSettings settings_;
   PointHash points_;
-  BoxHash tet_boxes_;
+  BoxPairHash tet_boxes_;
+  std::vector<std::uint32_t> tet_slot_id_;  // the global tet of each slot
+  std::vector<TetShape> tet_shapes_;        // per slot, when detect() filters
+  // visit(slot_a, slot_b) for every candidate tet pair, slot_a the tet whose pairs come one
+  // after another; slots index tet_slot_id_ and tet_shapes_ (the inserted tets, in order).
+  template <class Visit>
+  void for_each_tet_pair_slots(std::span<const BodyState> bodies, bool shapes, Visit&& visit);
+
   std::vector<Aabb> body_boxes_;
   std::vector<std::uint32_t> vertex_offset_, tet_offset_;  // per body, and the totals last
   std::vector<std::uint32_t> tet_body_;                    // the body of each global tet
@@ -218,42 +228,56 @@ std::size_t CollisionDetector::for_each_vertex_tet_candidate(std::span<const Bod
 }
 
 template <class Visit>
-void CollisionDetector::for_each_tet_pair_candidate(std::span<const BodyState> bodies,
-                                                    Visit&& visit) {
+void CollisionDetector::for_each_tet_pair_slots(std::span<const BodyState> bodies, bool shapes,
+                                                Visit&& visit) {
   prepare(bodies);
   tet_boxes_.clear();
+  tet_slot_id_.clear();
+  tet_shapes_.clear();
   for (std::size_t b = 0; b < bodies.size(); ++b) {
     const BodyState& body = bodies[b];
     const auto tets = static_cast<std::uint32_t>(body.body->tets().size());
     for (std::uint32_t t = 0; t < tets; ++t) {
-      const Aabb box = box_of(tet_positions(body, t));
+      const Tet tet = tet_positions(body, t);
+      const Aabb box = box_of(tet);
       if (body.self_collision || overlaps_other_body_box(b, box)) {
-        tet_boxes_.insert(tet_offset_[b] + t, box);
+        tet_boxes_.insert(static_cast<std::uint32_t>(tet_slot_id_.size()), box);
+        tet_slot_id_.push_back(tet_offset_[b] + t);
+        if (shapes) tet_shapes_.push_back(tet_shape(tet));
       }
     }
   }
-  tet_boxes_.seal();
-  for (const BoxHash::Item& item : tet_boxes_.items()) {
-    const std::uint32_t a = item.id;
-    const std::uint32_t ba = tet_body_[a];
-    const std::uint32_t ta = a - tet_offset_[ba];
-    bool marked = false;
-    tet_boxes_.query(item.box, [&](std::uint32_t c) {
-      if (c <= a) return;  // each unordered pair once, from its smaller index
-      const std::uint32_t bc = tet_body_[c];
-      const std::uint32_t tc = c - tet_offset_[bc];
-      if (ba == bc) {
-        if (!bodies[ba].self_collision) return;
-        // Excluded when a vertex of tc is one of ta's excluded vertices (marked once).
-        if (!marked) mark_excluded(ba, *bodies[ba].body, ta);
-        marked = true;
-        for (std::uint32_t w : bodies[ba].body->tets()[tc]) {
-          if (excluded_mark_[vertex_offset_[ba] + w] == mark_stamp_) return;
-        }
+  // Wider boxes than 4 cells (stretched tets) are checked against all: one such tet must not
+  // set the cell size for all.
+  tet_boxes_.seal(4.0 * points_.cell_size());
+  std::uint32_t marked = ~std::uint32_t{0};
+  tet_boxes_.for_each_overlapping_pair([&](std::uint32_t k, std::uint32_t m) {
+    const std::uint32_t a = tet_slot_id_[k], c = tet_slot_id_[m];
+    const std::uint32_t ba = tet_body_[a], bc = tet_body_[c];
+    if (ba == bc) {
+      if (!bodies[ba].self_collision) return;
+      // Excluded when a vertex of c is one of a's excluded vertices (marked once for a's
+      // pairs, which come one after another; the exclusion is symmetric).
+      const std::uint32_t ta = a - tet_offset_[ba], tc = c - tet_offset_[bc];
+      if (marked != k) mark_excluded(ba, *bodies[ba].body, ta);
+      marked = k;
+      for (std::uint32_t w : bodies[ba].body->tets()[tc]) {
+        if (excluded_mark_[vertex_offset_[ba] + w] == mark_stamp_) return;
       }
-      visit(ba, ta, bc, tc);
-    });
-  }
+    }
+    visit(k, m);
+  });
+}
+
+template <class Visit>
+void CollisionDetector::for_each_tet_pair_candidate(std::span<const BodyState> bodies,
+                                                    Visit&& visit) {
+  for_each_tet_pair_slots(bodies, false, [&](std::uint32_t k, std::uint32_t m) {
+    const std::uint32_t a = std::min(tet_slot_id_[k], tet_slot_id_[m]);
+    const std::uint32_t c = std::max(tet_slot_id_[k], tet_slot_id_[m]);
+    const std::uint32_t ba = tet_body_[a], bc = tet_body_[c];
+    visit(ba, a - tet_offset_[ba], bc, c - tet_offset_[bc]);
+  });
 }
 
 }  // namespace odestudy

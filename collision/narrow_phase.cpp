@@ -1,7 +1,9 @@
 #include "odestudy/collision/narrow_phase.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
+#include <limits>
 
 #include "odestudy/collision/predicates.hpp"
 
@@ -221,6 +223,58 @@ bool tets_intersect(const Tet& a_in, const Tet& b_in) {
     }
   }
   return false;
+}
+
+TetShape tet_shape(const Tet& t) {
+  TetShape s;
+  s.x = t;
+  s.magnitude = 0.0;
+  for (const Vec3& v : t) {
+    // std::max keeps the NaN when it comes second: a NaN coordinate disables the filter.
+    for (int c = 0; c < 3; ++c) s.magnitude = std::max(s.magnitude, std::abs(v[c]));
+    if (v.hasNaN()) s.magnitude = std::numeric_limits<double>::quiet_NaN();
+  }
+  for (int j = 0; j < 4; ++j) {
+    const Vec3& x0 = t[kFace[j][0]];
+    s.normal[j] = (t[kFace[j][1]] - x0).cross(t[kFace[j][2]] - x0);
+    s.norm1[j] = s.normal[j].lpNorm<1>();
+    s.lo[j] = HUGE_VAL;
+    s.hi[j] = -HUGE_VAL;
+    for (const Vec3& v : t) {
+      const double d = s.normal[j].dot(v);
+      s.lo[j] = std::min(s.lo[j], d);
+      s.hi[j] = std::max(s.hi[j], d);
+    }
+  }
+  return s;
+}
+
+namespace {
+
+// Whether a face normal of `owner` separates `other` from it (see TetShape).
+bool separated_by_faces_of(const TetShape& owner, const TetShape& other) {
+  const double magnitude = owner.magnitude + other.magnitude;
+  for (int j = 0; j < 4; ++j) {
+    const Vec3& n = owner.normal[j];
+    double lo = HUGE_VAL, hi = -HUGE_VAL;
+    for (const Vec3& v : other.x) {
+      const double d = n.dot(v);
+      lo = std::min(lo, d);
+      hi = std::max(hi, d);
+    }
+    const double bound = 4e-16 * owner.norm1[j] * magnitude + 0x1p-1000;
+    if (lo - owner.hi[j] > bound || owner.lo[j] - hi > bound) return true;
+  }
+  return false;
+}
+
+}  // namespace
+
+bool tets_separated(const TetShape& a, const TetShape& b) {
+  constexpr double kLimit = 0x1p250;
+  // Not "> kLimit": a NaN magnitude fails the test too.
+  if (!(a.magnitude <= kLimit && b.magnitude <= kLimit)) return false;
+  return separated_by_faces_of(a, b) || separated_by_faces_of(b, a);
 }
 
 bool segment_intersects_triangle(const Vec3& p, const Vec3& q, const Vec3& t0, const Vec3& t1,

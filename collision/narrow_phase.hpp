@@ -48,6 +48,36 @@ bool point_in_tet(const Vec3& p, const Tet& t, std::array<double, 4>* weights = 
 // Whether the closed tets a and b intersect (exact).
 bool tets_intersect(const Tet& a, const Tet& b);
 
+// The separating-plane filter before the exact tet-tet test (for the broad phase's pairs,
+// most of which are disjoint): a tet's four face normals n_j = (x_k - x_i) x (x_l - x_i) in
+// floating point, and the interval [lo_j, hi_j] of its own vertices' fl(n_j . x). Two tets are
+// disjoint if along some n_j their intervals are apart by more than the rounding of the dot
+// products: |fl(n . x) - n . x| <= gamma_3 sum_i |n_i| |x_i| <= gamma_3 |n|_1 M (gamma_3 =
+// 3 eps / (1 - 3 eps), M the largest |coordinate|; Higham, "Accuracy and Stability of
+// Numerical Algorithms", 3.1), so with E = 4e-16 |n|_1 (M_a + M_b) + 2^-1000 (the constant
+// for products that underflow, the factor for the rounding of E and of the gap) a gap > E
+// means a plane n . x = c strictly between the tets, whatever n's own rounding error: n need
+// not be the exact normal, any direction separates. The filter never rejects an intersecting
+// pair; it rejects most disjoint ones (those separated by a face plane with a gap above
+// round-off), and the rest go to the exact test. Used only when every |coordinate| <= 2^250
+// (no product overflows); otherwise, or for NaN, it decides nothing.
+struct TetShape {
+  Tet x;
+  std::array<Vec3, 4> normal;
+  std::array<double, 4> lo, hi;  // the tet's own extent along normal j
+  std::array<double, 4> norm1;   // |normal_j|_1
+  double magnitude = 0.0;        // max |coordinate| of x; NaN or > 2^250: no filter
+};
+TetShape tet_shape(const Tet& t);
+
+// True only if the closed tets are disjoint (certified, see TetShape); false: undecided.
+bool tets_separated(const TetShape& a, const TetShape& b);
+
+// tets_intersect(a.x, b.x), the filter first.
+inline bool tets_intersect(const TetShape& a, const TetShape& b) {
+  return !tets_separated(a, b) && tets_intersect(a.x, b.x);
+}
+
 // Whether the closed segment pq and the closed triangle (t0, t1, t2) intersect (exact).
 bool segment_intersects_triangle(const Vec3& p, const Vec3& q, const Vec3& t0, const Vec3& t1,
                                  const Vec3& t2);

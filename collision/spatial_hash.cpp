@@ -1,5 +1,6 @@
 #include "odestudy/collision/spatial_hash.hpp"
 
+#include <algorithm>
 #include <stdexcept>
 
 namespace odestudy {
@@ -19,6 +20,37 @@ void BoxHash::insert(std::uint32_t id, const Aabb& box) {
     return;
   }
   range.for_each([&](const Cell& c) { hash_.insert(c, k); });
+}
+
+void BoxPairHash::seal(double max_extent) {
+  const auto extent = [](const Aabb& b) { return (b.hi - b.lo).maxCoeff(); };
+  double largest = 0.0;
+  for (const Item& item : items_) {
+    const double e = extent(item.box);
+    if (e <= max_extent) largest = std::max(largest, e);
+  }
+  // L' >= every hashed box's extent, with the margin for the rounding of lo - L' (header);
+  // at least 2^-500 so that 1 / L' stays finite (any larger cell is as correct).
+  const double reach = std::max(largest > 0.0 ? largest * (1.0 + 0x1p-20) : max_extent, 0x1p-500);
+  const double far = 0x1p29 * reach;
+  hash_.clear();
+  hash_.set_cell_size(reach);
+  oversized_.clear();
+  oversized_flag_.assign(items_.size(), 0);
+  corner_.resize(items_.size());
+  for (std::uint32_t k = 0; k < items_.size(); ++k) {
+    const Aabb& box = items_[k].box;
+    // Not "e > max_extent" and "|x| >= far": NaN lands here too.
+    if (!(extent(box) <= max_extent) || !(box.lo.cwiseAbs().maxCoeff() < far) ||
+        !(box.hi.cwiseAbs().maxCoeff() < far)) {
+      oversized_.push_back(k);
+      oversized_flag_[k] = 1;
+      continue;
+    }
+    corner_[k] = hash_.cell_of(box.lo);
+    hash_.insert(corner_[k], k, box);
+  }
+  hash_.seal();
 }
 
 std::size_t next_prime(std::size_t n) {

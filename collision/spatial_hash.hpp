@@ -120,6 +120,12 @@ class BasicSpatialHash {
   }
   double cell_size() const { return cell_size_; }
   std::size_t table_size() const { return buckets_.size(); }
+  // A new cell size for the next inserts (no allocation); only on an empty table.
+  void set_cell_size(double cell_size) {
+    assert(entries_.empty() && cell_size > 0.0 && std::isfinite(cell_size));
+    cell_size_ = cell_size;
+    inverse_cell_size_ = 1.0 / cell_size;
+  }
 
   Cell cell_of(const Eigen::Vector3d& p) const {
     return {coordinate(p.x()), coordinate(p.y()), coordinate(p.z())};
@@ -290,6 +296,85 @@ class BoxHash {
   std::vector<Item> items_;
   std::vector<std::uint32_t> oversized_;
 };
+
+// BoxPairHash finds every pair of overlapping boxes once (the tet-pair pass). Each box is
+// stored in the one cell of its lower corner, with a cell size L' >= every stored box's
+// extent, chosen at seal() from the boxes: L' = (1 + 2^-20) x the largest extent. Box a then
+// meets every box c that overlaps it among the cells from cell(lo_a - L') to cell(hi_a)
+// (lo_a - L' <= lo_c <= hi_a; cell() is monotone; the factor covers the rounding of the
+// subtraction while |lo_a| < 2^29 L'), two or three cells an axis. Of such a pair only the
+// box whose corner cell comes first (in (z, y, x) order, then in insertion order) reports it,
+// so a query visits only the cells at or after its own. Against BoxHash (every box in each of
+// the 8 to 27 cells it covers, each pair seen from both sides and kept once): each box is
+// stored once, a query walks about a third of the entries, and no pair is found twice.
+// Boxes wider than `max_extent` (stretched tets) or far out (|coordinate| >= 2^29 L') are not
+// hashed: they are checked against every box directly, so they cannot blow up the cell size.
+class BoxPairHash {
+ public:
+  struct Item {
+    std::uint32_t id;
+    Aabb box;
+  };
+
+  void configure(std::size_t table_size) { hash_.configure(1.0, table_size); }
+  std::size_t table_size() const { return hash_.table_size(); }
+  double cell_size() const { return hash_.cell_size(); }
+  void clear() {
+    hash_.clear();
+    items_.clear();
+    oversized_.clear();
+  }
+  void insert(std::uint32_t id, const Aabb& box) { items_.push_back({id, box}); }
+  // Hashes the boxes no wider than max_extent (> 0) on every axis; after the inserts.
+  void seal(double max_extent);
+  std::size_t size() const { return items_.size(); }
+  const std::vector<Item>& items() const { return items_; }
+
+  // f(k, m) once for every pair of stored boxes that overlap (closed boxes), k and m their
+  // insertion indices (k != m, in no fixed order); the pairs of one k come one after another.
+  template <class F>
+  void for_each_overlapping_pair(F&& f) const;
+
+ private:
+  // Entries carry a copy of the box: a query's overlap tests read what it has just loaded.
+  BasicSpatialHash<Aabb> hash_;
+  std::vector<Item> items_;
+  std::vector<std::uint32_t> oversized_;      // increasing
+  std::vector<std::uint8_t> oversized_flag_;  // per item
+  std::vector<Cell> corner_;                  // per item: the cell of its lower corner
+};
+
+template <class F>
+void BoxPairHash::for_each_overlapping_pair(F&& f) const {
+  const double reach = hash_.cell_size();
+  std::size_t next_oversized = 0;
+  for (std::uint32_t k = 0; k < items_.size(); ++k) {
+    const Aabb& box = items_[k].box;
+    if (next_oversized < oversized_.size() && oversized_[next_oversized] == k) {
+      // Against every box: the hashed ones, and the oversized ones after it.
+      ++next_oversized;
+      for (std::uint32_t m = 0; m < items_.size(); ++m) {
+        if (m == k || !items_[m].box.overlaps(box)) continue;
+        if (!oversized_flag_[m] || m > k) f(k, m);
+      }
+      continue;
+    }
+    const Cell own = corner_[k];
+    const Cell lo = hash_.cell_of(box.lo - Eigen::Vector3d::Constant(reach));
+    const Cell hi = hash_.cell_of(box.hi);
+    for (std::int32_t z = own.z; z <= hi.z; ++z) {
+      for (std::int32_t y = z == own.z ? own.y : lo.y; y <= hi.y; ++y) {
+        for (std::int32_t x = z == own.z && y == own.y ? own.x : lo.x; x <= hi.x; ++x) {
+          const Cell c{x, y, z};
+          const bool same = c == own;
+          hash_.for_each_in_cell(c, [&](std::uint32_t m, const Aabb& other) {
+            if ((!same || m > k) && other.overlaps(box)) f(k, m);
+          });
+        }
+      }
+    }
+  }
+}
 
 // The smallest prime >= n (n >= 2 gives n or more; 0 and 1 give 2).
 std::size_t next_prime(std::size_t n);

@@ -99,7 +99,7 @@ class Generator {
 };
 
 struct Tally {
-  long tried = 0, intersecting = 0, disagreements = 0;
+  long tried = 0, intersecting = 0, disagreements = 0, filter_rejected = 0;
 };
 
 TEST(CollisionCgalOracle, TetTetEqualsCgalExactAnswer) {
@@ -125,10 +125,21 @@ TEST(CollisionCgalOracle, TetTetEqualsCgalExactAnswer) {
                     << expected;
     }
     EXPECT_EQ(tets_intersect(b, a), expected) << "not symmetric: " << trial;
+    // The separating-plane filter: never a rejection of a pair CGAL finds intersecting.
+    const TetShape sa = tet_shape(a), sb = tet_shape(b);
+    const bool rejected = tets_separated(sa, sb);
+    EXPECT_FALSE(rejected && expected) << names[kind] << " pair " << trial << " rejected";
+    EXPECT_EQ(tets_separated(sb, sa), rejected) << "filter not symmetric: " << trial;
+    EXPECT_EQ(tets_intersect(sa, sb), expected) << "filtered test: " << trial;
+    t.filter_rejected += rejected;
   }
   for (int k = 0; k < 4; ++k) {
-    std::printf("tet-tet %-16s tried %6ld  intersecting %6ld  disagreements %ld\n", names[k],
-                kinds[k].tried, kinds[k].intersecting, kinds[k].disagreements);
+    std::printf(
+        "tet-tet %-16s tried %6ld  intersecting %6ld  disagreements %ld  filter rejected %ld\n",
+        names[k], kinds[k].tried, kinds[k].intersecting, kinds[k].disagreements,
+        kinds[k].filter_rejected);
+    // The filter must decide a real share of the disjoint pairs to be tested at all.
+    EXPECT_GT(kinds[k].filter_rejected, (kinds[k].tried - kinds[k].intersecting) / 10) << names[k];
     // Each kind must give a real mix of answers to mean anything.
     EXPECT_GT(kinds[k].tried, 4000);
     EXPECT_GT(kinds[k].intersecting, kinds[k].tried / 20) << names[k];
@@ -143,7 +154,7 @@ TEST(CollisionCgalOracle, FlatTetsEqualTheirTrianglesInCgal) {
   // Triangle_3 / Triangle_3 test.
   Generator gen(7);
   std::uniform_int_distribution<int> plane_value(0, 3);
-  long tried = 0, intersecting = 0;
+  long tried = 0, intersecting = 0, filter_rejected = 0;
   constexpr int kFace[4][3] = {{1, 2, 3}, {0, 3, 2}, {0, 1, 3}, {0, 2, 1}};
   const auto triangles = [&](const Tet& t) {
     std::vector<Kernel::Triangle_3> r;
@@ -183,8 +194,12 @@ TEST(CollisionCgalOracle, FlatTetsEqualTheirTrianglesInCgal) {
     intersecting += expected;
     EXPECT_EQ(tets_intersect(a, b), expected) << "trial " << trial;
     EXPECT_EQ(tets_intersect(b, a), expected) << "trial " << trial;
+    const bool rejected = tets_separated(tet_shape(a), tet_shape(b));
+    EXPECT_FALSE(rejected && expected) << "flat pair " << trial << " rejected";
+    filter_rejected += rejected;
   }
-  std::printf("flat tets tried %ld  intersecting %ld\n", tried, intersecting);
+  std::printf("flat tets tried %ld  intersecting %ld  filter rejected %ld\n", tried, intersecting,
+              filter_rejected);
   EXPECT_GT(tried, 3000);
   EXPECT_GT(intersecting, tried / 10);
   EXPECT_LT(intersecting, tried - tried / 10);

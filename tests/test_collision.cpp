@@ -159,10 +159,9 @@ TEST(CollisionSpatialHash, QueriesReturnTheTrueCellOnlyAndClearIsAStamp) {
   EXPECT_EQ(next_prime(7919), 7919u);
 }
 
-TEST(CollisionSpatialHash, BoxQueriesReportEachOverlappingBoxOnce) {
-  // Random boxes of very different sizes (some oversized), cell sizes from tiny to huge,
-  // tables of 1 and 7 buckets: every query must return exactly the overlapping boxes, once.
-  std::mt19937 g(3);
+// 300 random boxes in [-3, 3]^3, most small, every 50th up to 4 wide.
+std::vector<Aabb> random_boxes(unsigned seed) {
+  std::mt19937 g(seed);
   std::uniform_real_distribution<double> centre(-3.0, 3.0), extent(0.0, 1.0);
   std::vector<Aabb> boxes;
   for (int i = 0; i < 300; ++i) {
@@ -173,6 +172,13 @@ TEST(CollisionSpatialHash, BoxQueriesReportEachOverlappingBoxOnce) {
     b.extend(c + Vec3(0.2 * e, e, 0.7 * e));
     boxes.push_back(b);
   }
+  return boxes;
+}
+
+TEST(CollisionSpatialHash, BoxQueriesReportEachOverlappingBoxOnce) {
+  // Random boxes of very different sizes (some oversized), cell sizes from tiny to huge,
+  // tables of 1 and 7 buckets: every query must return exactly the overlapping boxes, once.
+  const std::vector<Aabb> boxes = random_boxes(3);
   for (double l : {0.02, 0.1, 0.5, 3.0}) {
     for (std::size_t table : {1u, 7u, 101u}) {
       BoxHash hash;
@@ -190,6 +196,66 @@ TEST(CollisionSpatialHash, BoxQueriesReportEachOverlappingBoxOnce) {
           if (boxes[i].overlaps(boxes[q])) expected.push_back(static_cast<std::uint32_t>(i));
         }
         EXPECT_EQ(found, expected) << "l = " << l << ", T = " << table << ", query " << q;
+      }
+    }
+  }
+}
+
+TEST(CollisionSpatialHash, BoxPairsReportEachOverlappingPairOnce) {
+  // The tet-pair pass's hash: random boxes of very different sizes, boxes touching exactly on
+  // cell boundaries (a lattice of unit cubes, corners shared), boxes far out (beyond 2^29
+  // cells) and one NaN box; caps on the extent from below the typical box (most are checked
+  // directly) to above all; tables of 1, 7 and 101 buckets. Every overlapping pair must come
+  // exactly once, and a box's pairs one after another.
+  std::vector<Aabb> boxes = random_boxes(5);
+  for (int i = 0; i < 27; ++i) {
+    Aabb b;
+    const Vec3 lo(i % 3 - 1.0, (i / 3) % 3 - 1.0, i / 9 - 1.0);
+    b.extend(lo);
+    b.extend(lo + Vec3::Ones());
+    boxes.push_back(b);
+  }
+  for (double far : {1e12, -1e12}) {
+    Aabb b;
+    b.extend(Vec3::Constant(far));
+    b.extend(Vec3::Constant(far + 0.1));
+    boxes.push_back(b);
+    boxes.push_back(b);
+  }
+  Aabb nan_box;
+  nan_box.lo = nan_box.hi = Vec3::Constant(std::numeric_limits<double>::quiet_NaN());
+  boxes.push_back(nan_box);
+  std::set<std::pair<std::uint32_t, std::uint32_t>> expected;
+  for (std::uint32_t i = 0; i < boxes.size(); ++i) {
+    for (std::uint32_t j = i + 1; j < boxes.size(); ++j) {
+      if (boxes[i].overlaps(boxes[j])) expected.insert({i, j});
+    }
+  }
+  ASSERT_GT(expected.size(), 200u);  // 284: a real mix of pairs
+  for (double cap : {0.05, 0.5, 1.0, 10.0}) {
+    for (std::size_t table : {1u, 7u, 101u}) {
+      BoxPairHash hash;
+      hash.configure(table);
+      for (int round = 0; round < 2; ++round) {  // the second after a clear
+        hash.clear();
+        for (std::uint32_t i = 0; i < boxes.size(); ++i) hash.insert(100 + i, boxes[i]);
+        hash.seal(cap);
+        std::vector<std::pair<std::uint32_t, std::uint32_t>> found;
+        std::set<std::uint32_t> finished;
+        std::uint32_t current = ~0u;
+        hash.for_each_overlapping_pair([&](std::uint32_t k, std::uint32_t m) {
+          EXPECT_NE(k, m);
+          if (k != current) {
+            EXPECT_TRUE(finished.insert(k).second) << "the pairs of " << k << " not together";
+            current = k;
+          }
+          EXPECT_EQ(hash.items()[k].id, 100 + k);
+          found.push_back({std::min(k, m), std::max(k, m)});
+        });
+        std::sort(found.begin(), found.end());
+        EXPECT_EQ(std::adjacent_find(found.begin(), found.end()), found.end()) << "a pair twice";
+        EXPECT_EQ(found, std::vector(expected.begin(), expected.end()))
+            << "cap = " << cap << ", T = " << table;
       }
     }
   }
