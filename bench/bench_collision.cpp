@@ -6,7 +6,8 @@
 //   broad_phase_brute     every (vertex, tet) pair with the box test, small sizes
 //   broad_phase_fcl_tree  FCL 0.7's dynamic AABB tree, tets and vertices as boxes in two
 //   broad_phase_fcl_hash  managers (refit/rehash, then collide), and its spatial hashing
-//   tet_pair_phase        the tets' boxes in the hash, each overlapping pair once
+//   tet_pair_phase        the tets' boxes in the hash (each in its corner cell), each
+//                         overlapping pair once
 //   vertex_in_tet         the narrow phase per candidate: barycentric test, exact signs
 //   tet_tet, tet_tet_cgal the exact tet-tet test per candidate pair, ours and CGAL's
 //                         do_intersect with its filtered kernel (Epick)
@@ -14,7 +15,9 @@
 //   response              naive and consistent penalty forces, per penetrating point
 //   detection             two bodies of N tets each pressed into each other, 3 cells deep or
 //                         half a cell: the whole detection (points; with self-collision; with
-//                         tet pairs) and with the consistent response: ms per call
+//                         tet pairs) and with the consistent response: ms per call;
+//                         tet_exact_tests: the tet pairs the separating-plane filter left to
+//                         the exact test
 // Per-item counters (ns_per_tet, ns_per_test, ns_per_point, ms_per_call) are the thread's CPU
 // time per item: on the shared machine wall time includes other processes' turns.
 // Bodies: n x n x n cells of 0.1 m, six tets each (collision/box_mesh.hpp), n = round((N /
@@ -340,6 +343,7 @@ void detection(benchmark::State& state) {
   state.counters["vertex_tests"] = static_cast<double>(d.vertex_tests);
   state.counters["penetrating_points"] = static_cast<double>(d.penetrating_points);
   state.counters["tet_candidates"] = static_cast<double>(d.tet_candidates);
+  state.counters["tet_exact_tests"] = static_cast<double>(d.tet_exact_tests);
   state.counters["intersecting_tet_pairs"] = static_cast<double>(d.intersecting_tet_pairs);
 }
 

@@ -126,7 +126,9 @@ void CollisionDetector::detect(std::span<const BodyState> bodies) {
   if (settings_.tet_pairs) {
     for_each_tet_pair_slots(bodies, true, [&](std::uint32_t k, std::uint32_t m) {
       ++counters_.tet_candidates;
-      if (!tets_intersect(tet_shapes_[k], tet_shapes_[m])) return;
+      if (tets_separated(tet_shapes_[k], tet_shapes_[m])) return;
+      ++counters_.tet_exact_tests;
+      if (!tets_intersect(tet_shapes_[k].x, tet_shapes_[m].x)) return;
       const std::uint32_t a = std::min(tet_slot_id_[k], tet_slot_id_[m]);
       const std::uint32_t c = std::max(tet_slot_id_[k], tet_slot_id_[m]);
       const std::uint32_t ba = tet_body_[a], bc = tet_body_[c];

@@ -81,6 +81,7 @@ struct DetectionCounters {
   std::size_t vertex_hits = 0;         // tests that found the vertex inside
   std::size_t penetrating_points = 0;  // distinct (vertex, other body) contacts
   std::size_t tet_candidates = 0;      // tet pairs with overlapping boxes, exclusions applied
+  std::size_t tet_exact_tests = 0;     // candidates the separating-plane filter did not reject
   std::size_t intersecting_tet_pairs = 0;
   double seconds = 0.0;  // wall time of detect()
 };

@@ -466,6 +466,8 @@ TEST(CollisionBroadPhase, EqualsBruteForceOverTableAndCellSizes) {
           EXPECT_EQ(detector.counters().vertex_hits, expected.size()) << where;
           if (tet_pairs) {
             EXPECT_EQ(detector.counters().tet_candidates, pair_candidates.size()) << where;
+            EXPECT_GE(detector.counters().tet_exact_tests, expected_pairs.size()) << where;
+            EXPECT_LE(detector.counters().tet_exact_tests, pair_candidates.size()) << where;
             EXPECT_EQ(std::vector<TetPair>(expected_pairs.begin(), expected_pairs.end()),
                       detector.tet_pairs())
                 << where;
@@ -707,6 +709,9 @@ TEST(CollisionCounters, DetectionMatchesAHandCount) {
   EXPECT_EQ(d.penetrating_points, 4u);
   EXPECT_EQ(d.tet_candidates, 36u);
   EXPECT_EQ(d.intersecting_tet_pairs, 12u);
+  // The filter passes every intersecting pair on to the exact test.
+  EXPECT_GE(d.tet_exact_tests, d.intersecting_tet_pairs);
+  EXPECT_LE(d.tet_exact_tests, d.tet_candidates);
   EXPECT_GT(d.seconds, 0.0);
   for (const PointContact& p : c.detector.point_contacts()) {
     EXPECT_EQ(p.body_p, 1u);
