@@ -161,6 +161,45 @@ class Midsurface {
   double lo_ = HUGE_VAL, hi_ = -HUGE_VAL, cell_ = 1.0;
 };
 
+// The sphere vertices on the slab's far side at state y: below its deformed midsurface and
+// not inside it (no contact of the sphere in one of its tets, counted as the response counts
+// penetration: an inverted tet holds no volume). A vertex inside the slab's lower half is not
+// through it: the consistent force there still points back up.
+long tunnelled_points(const SoftBodies& s, const Midsurface& mid, const Vec& y) {
+  const auto& sphere = s.contact().bodies()[0];
+  std::vector<char> inside(sphere.mesh->vertex_count(), 0);
+  for (const ContactForce& c : s.contact().contacts_at(y.head(s.dofs())).contacts())
+    if (c.body_p == 0 && c.body_q == 1 && !c.inverted) inside[c.vertex] = 1;
+  long through = 0;
+  for (std::size_t v = 0; v < inside.size(); ++v) {
+    const Vec3 p = y.segment<3>(3 * (sphere.first + static_cast<Index>(v)));
+    const auto z = mid.at(y, p.x(), p.y());
+    if (z && p.z() < *z && !inside[v]) ++through;
+  }
+  return through;
+}
+
+}  // namespace
+
+// The two sides of a scene's contact: the first body against the others, or a single body's
+// halves left and right of its rest centre (the U's arms).
+std::vector<char> collide_contact_sides(const SoftBodies& s) {
+  const auto& bodies = s.contact().bodies();
+  std::vector<char> side(static_cast<std::size_t>(s.particles()), 1);
+  if (bodies.size() > 1) {
+    for (std::size_t v = 0; v < bodies[0].mesh->vertex_count(); ++v)
+      side[static_cast<std::size_t>(bodies[0].first) + v] = 0;
+    return side;
+  }
+  const Vec& x = s.rest_positions();
+  double mean = 0.0;
+  for (Index p = 0; p < s.particles(); ++p) mean += x[3 * p] / static_cast<double>(s.particles());
+  for (Index p = 0; p < s.particles(); ++p) side[static_cast<std::size_t>(p)] = x[3 * p] >= mean;
+  return side;
+}
+
+namespace {
+
 double depth_error(const SoftBodies& s) {
   const Vec y = s.initial_state();
   const SceneFacts& f = s.facts();
@@ -178,7 +217,9 @@ double depth_error(const SoftBodies& s) {
 // The energy gained over one bounce: E when the bodies have parted, over E before they met. E
 // (kinetic, springs, gravity) has no term for the penalty's stored energy, which is zero at
 // both ends only when no point penetrates; so E is taken at the first step after contact with
-// no penetrating point, and the run goes on past t_end (up to kPartingCap t_end) until then.
+// no penetrating point at which the two sides move apart (collide_separating: a step without
+// penetration in mid-approach, between one contact point leaving and the next arriving, is
+// no bounce), and the run goes on past t_end (up to kPartingCap t_end) until then.
 // None when the scene starts in contact (press) or the bodies do not part.
 constexpr double kPartingCap = 4.0;
 
@@ -187,9 +228,8 @@ EnergyGain energy_gain(const SoftBodies& s, double h, double t_end) {
   g.dt = h;
   g.gain = NAN;
   g.t_parted = NAN;
-  const auto penetrating = [&](const Vec& y) {
-    return !s.contact().contacts_at(y.head(s.dofs())).contacts().empty();
-  };
+  const std::vector<char> side = collide_contact_sides(s);
+  const auto penetrating = [&](const Vec& y) { return collide_penetrating(s, y); };
   const Vec y0 = s.initial_state();
   if (penetrating(y0)) return g;
   const double e0 = *s.energy(y0);
@@ -200,7 +240,7 @@ EnergyGain energy_gain(const SoftBodies& s, double h, double t_end) {
   while (run.step() < cap && run.advance(1) == 1) {
     if (penetrating(run.y())) {
       met = true;
-    } else if (met) {
+    } else if (met && collide_separating(s, side, run.y())) {
       g.gain = (*s.energy(run.y()) - e0) / e0;
       g.t_parted = run.t();
       return g;
@@ -351,6 +391,31 @@ CollideCut collide_cut(bool quick, const std::vector<std::string>& sets, const s
   return cut;
 }
 
+bool collide_penetrating(const SoftBodies& s, const Vec& y) {
+  for (const ContactForce& c : s.contact().contacts_at(y.head(s.dofs())).contacts())
+    if (!c.inverted) return true;
+  return false;
+}
+
+bool collide_separating(const SoftBodies& s, const std::vector<char>& side, const Vec& y) {
+  const Index n = s.dofs();
+  Vec3 c[2] = {Vec3::Zero(), Vec3::Zero()}, v[2] = {Vec3::Zero(), Vec3::Zero()};
+  double m[2] = {0.0, 0.0};
+  for (Index p = 0; p < s.particles(); ++p) {
+    const int k = side[static_cast<std::size_t>(p)] ? 1 : 0;
+    const double mp = s.masses()[p];
+    m[k] += mp;
+    c[k] += mp * y.segment<3>(3 * p);
+    v[k] += mp * y.segment<3>(n + 3 * p);
+  }
+  if (!(m[0] > 0.0 && m[1] > 0.0)) return true;
+  return (v[0] / m[0] - v[1] / m[1]).dot(c[0] / m[0] - c[1] / m[1]) > 0.0;
+}
+
+long collide_tunnelled_points(const SoftBodies& slab_scene, const Vec& y) {
+  return tunnelled_points(slab_scene, Midsurface(slab_scene), y);
+}
+
 std::vector<std::string> collide_scenes() {
   return {"pair", "slab", "press", "self"};
 }
@@ -405,13 +470,7 @@ CollideRow collide_run(const std::string& scene, const std::string& method, bool
   row.force_jump = f_max > 0.0 ? jump / f_max : 0.0;
   if (slab) {
     row.direction_flips = flips;
-    long below = 0;
-    for (std::size_t v = 0; v < nv; ++v) {
-      const Vec3 p = r.y_final.segment<3>(3 * (sphere.first + static_cast<Index>(v)));
-      const auto z = mid->at(r.y_final, p.x(), p.y());
-      if (z && p.z() < *z) ++below;
-    }
-    row.tunnelled_points = below;
+    row.tunnelled_points = tunnelled_points(*s, *mid, r.y_final);
   }
   return row;
 }

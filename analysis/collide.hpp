@@ -9,14 +9,17 @@
 //   direction_flips    slab: sign changes of r_z, the force's direction on a sphere vertex in
 //                      contact with the slab, between consecutive steps in contact (the naive
 //                      closest surface switches sides at the slab's midplane)
-//   tunnelled_points   slab: sphere vertices that end below the slab's deformed midsurface
-//                      (the mean height of the slab's column of vertices nearest to them)
+//   tunnelled_points   slab: sphere vertices that end on the slab's far side: below its
+//                      deformed midsurface (the mean height of the slab's column of vertices
+//                      nearest to them) and not inside the slab (a vertex in its lower half
+//                      has not passed through it)
 //   force_jump         max_k |F_(k+1) - F_k| / max_k |F_k|, F the contact forces on all
 //                      particles after step k (Euclidean norms): a continuous force gives
 //                      O(h), a discontinuous one a jump that does not shrink with h
 //   energy_gain        (E(t_p) - E(0)) / E(0) of the undamped scene (kd = 0) over one bounce:
 //                      t_p the first step after contact at which no point penetrates (E has
-//                      no penalty term, so both ends must be free of contact), the run going
+//                      no penalty term, so both ends must be free of contact) and the two
+//                      sides of the contact move apart (collide_separating), the run going
 //                      on past t_end up to 4 t_end for it; at h, h/2, h/4 (--quick: h, h/2);
 //                      none (NaN) when the scene starts in contact (press) or never parts
 //   cvode_error_test_failures  CVODE BDF's rejected steps to t_end (default tolerances)
@@ -33,6 +36,7 @@
 #include <vector>
 
 #include "odestudy/problems/parameters.hpp"
+#include "odestudy/problems/problem.hpp"
 
 namespace odestudy {
 
@@ -57,6 +61,18 @@ struct CollideRow {
 };
 
 std::vector<std::string> collide_scenes();
+
+class SoftBodies;
+// Pieces of the measurements, for tests on constructed states y (positions, then velocities):
+// whether a point of one body is inside another (a contact not in an inverted tet);
+// whether the two sides of the contact move apart, (v_A - v_B) . (c_A - c_B) > 0 with the
+// mass-weighted centres c and mean velocities v of the sides (side[p]: particle p's, 0 or 1;
+// the first body against the others, a single body's halves about its rest centre);
+// the slab scene's tunnelled points at y.
+bool collide_penetrating(const SoftBodies& s, const Vec& y);
+bool collide_separating(const SoftBodies& s, const std::vector<char>& side, const Vec& y);
+std::vector<char> collide_contact_sides(const SoftBodies& s);
+long collide_tunnelled_points(const SoftBodies& slab_scene, const Vec& y);
 // One scene and method (naive | consistent); quick: coarser meshes and fewer step sizes; sets:
 // the scene's parameters as name=value over the study's own (any softbodies parameter but scene
 // and response; throws InvalidParameter on a bad one, before anything runs).

@@ -6,6 +6,8 @@
 #include <limits>
 #include <stdexcept>
 
+#include "odestudy/collision/predicates.hpp"
+
 namespace odestudy {
 
 namespace {
@@ -113,8 +115,12 @@ void PenaltyResponse::compute(std::span<const BodyState> bodies,
     if (p.body_p >= bodies.size() || p.body_q >= bodies.size()) {
       throw std::invalid_argument("PenaltyResponse: the contacts are not of these bodies");
     }
-    contacts_[k] = ContactForce{
-        p.body_p, p.vertex, p.body_q, p.tet, bodies[p.body_q].body->tets()[p.tet], p.weights};
+    const BodyState& q = bodies[p.body_q];
+    ContactForce& c = contacts_[k];
+    c = ContactForce{p.body_p, p.vertex, p.body_q, p.tet, q.body->tets()[p.tet], p.weights};
+    const auto& t = c.tet_vertices;
+    c.inverted = orient3d(vertex_position(q.x, t[0]), vertex_position(q.x, t[1]),
+                          vertex_position(q.x, t[2]), vertex_position(q.x, t[3])) <= 0;
   }
   counters_.penetrating_points = contacts_.size();
   if (scratch_.size() < bodies.size()) scratch_.resize(bodies.size());
@@ -150,6 +156,10 @@ void PenaltyResponse::compute(std::span<const BodyState> bodies,
     begin = end;
   }
   for (ContactForce& c : contacts_) {
+    if (c.inverted) {
+      ++counters_.inverted_tet_points;
+      continue;
+    }
     if (!c.resolved) {
       ++counters_.unreached_points;
       continue;
@@ -192,6 +202,7 @@ void PenaltyResponse::consistent_pair(std::span<const BodyState> bodies, std::si
   const std::uint32_t stamp = next_stamp(pair_stamp_, S.mark);
   const std::size_t n = end - begin;
   for (std::size_t k = begin; k < end; ++k) {
+    if (contacts_[k].inverted) continue;  // not inside Q: a free point
     S.mark[contacts_[k].vertex] = stamp;
     S.slot[contacts_[k].vertex] = static_cast<std::uint32_t>(k - begin);
   }
@@ -201,6 +212,7 @@ void PenaltyResponse::consistent_pair(std::span<const BodyState> bodies, std::si
   edges_.clear();
   Aabb region;
   for (std::size_t k = begin; k < end; ++k) {
+    if (contacts_[k].inverted) continue;
     const std::uint32_t p = contacts_[k].vertex;
     for (std::uint32_t q : P.body->neighbours(p)) {
       if (penetrating(q)) continue;
@@ -351,6 +363,7 @@ void PenaltyResponse::naive_pair(std::span<const BodyState> bodies, std::size_t 
   const double l = hash.cell_size();
   for (std::size_t k = begin; k < end; ++k) {
     ContactForce& c = contacts_[k];
+    if (c.inverted) continue;
     const Vec3 p = vertex_position(P.x, c.vertex);
     const std::uint32_t stamp = next_stamp(search_stamp_, triangle_visit_);
     ClosestPoint best;

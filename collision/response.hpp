@@ -31,12 +31,21 @@
 //      (the same inverse-square weight as in phase 3; the paper leaves mu open). A layer uses
 //      only earlier layers, so the result does not depend on the order within a layer.
 // Points with no path of penetrating points to a border point (P wholly inside Q) are
-// counted as unreached and get no force: their depth is unknown, and none is invented. A
-// point exactly on Q's surface (x_i = p) has d = 0 and r = n_i. A direction that cancels
-// (sum w n = 0) leaves the point to the propagation, or unreached.
-// On a planar contact every x_i and n_i lie on the plane, so phase 3 gives each border point
-// its distance to the plane and phase 4 carries it exactly: (p_i - p) . n + d(p_i) is p's
-// own distance. The depth is exact there up to round-off.
+// counted as unreached and get no force: their depth is unknown, and none is invented.
+// A point whose tet of Q is inverted (orient3d <= 0 at the current positions, exact) is not
+// inside Q, with either method: an inverted tet covers its region with the negative
+// orientation (it adds -1 to the winding number of Q's surface there); where it is the only
+// tet (a sliver on a coarse surface crushed through, as the --quick pair makes them), Q's
+// surface is folded over the point and the point is outside Q's volume. Such a contact is
+// counted (inverted_tet_points), gets no force, and is a free point for the consistent
+// method's edges: otherwise its edges' crossings with the folded surface, far along nearly
+// tangent edges, give it a depth of centimetres a millimetre from the surface. The detector
+// reports one tet per point (the smallest index): a point also inside a positive tet whose
+// reported tet is inverted loses its force (a contact missed, none invented). A point exactly on
+// Q's surface (x_i = p) has d = 0 and r = n_i. A direction that cancels (sum w n = 0) leaves the
+// point to the propagation, or unreached. On a planar contact every x_i and n_i lie on the plane,
+// so phase 3 gives each border point its distance to the plane and phase 4 carries it exactly: (p_i
+// - p) . n + d(p_i) is p's own distance. The depth is exact there up to round-off.
 //
 // Self-contact (P = Q, when the body tests itself): the same, except that surface triangles
 // incident to the edge's endpoints (with SelfSkip::one_ring: with a vertex in their one-ring)
@@ -83,6 +92,7 @@ struct ContactForce {
   std::array<std::uint32_t, 4> tet_vertices{};  // its vertices q_j
   std::array<double, 4> weights{};              // b: p's barycentric coordinates in that tet
   bool resolved = false;                        // false: no depth (unreached), no force
+  bool inverted = false;                        // Q's tet is inverted: no penetration, no force
   bool border = false;                          // consistent: a border point (phase 3)
   double depth = 0.0;                           // d
   Vec3 direction = Vec3::Zero();                // r (unit): the force's direction on p
@@ -106,6 +116,7 @@ struct ResponseCounters {
   std::size_t border_points = 0;           // consistent: points with a depth from phase 3
   std::size_t propagated_points = 0;       // consistent: points with a depth from phase 4
   std::size_t unreached_points = 0;        // points left without depth (no force)
+  std::size_t inverted_tet_points = 0;     // contacts in an inverted tet of Q (no force)
   double max_depth = 0.0;                  // the deepest resolved penetration
   double seconds = 0.0;                    // wall time of compute()
 };

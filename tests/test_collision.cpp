@@ -617,6 +617,53 @@ TEST(CollisionResponse, ForcesConserveMomentumToRoundOff) {
   }
 }
 
+TEST(CollisionResponse, APointInAnInvertedTetOfQIsNotInsideQ) {
+  // Q is one tet, its apex pushed through its base: inverted, its region now has winding
+  // number -1 with respect to Q's surface (outside Q). P is a cube whose corner (0.2, 0.2,
+  // -0.3) lies in that region, every other vertex outside the tet. The detector tests the
+  // closed tet whatever its orientation, so the corner is a contact; the response counts it
+  // as in an inverted tet and gives it no force, with either method (the consistent method
+  // found a crossing of the corner's edges with Q's folded surface and pushed the corner
+  // with that crossing's depth). The control: the same corner in the uninverted tet (apex up,
+  // the cube lifted by 0.6) is inside, resolved, pushed with a positive depth.
+  for (bool inverted : {true, false}) {
+    TetMeshData q{{0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1}, {{0, 1, 2, 3}}};
+    std::vector<Body> bodies;
+    bodies.push_back(Body(q));
+    if (inverted) {
+      bodies[0].x[9] = 0.25, bodies[0].x[10] = 0.25, bodies[0].x[11] = -1.0;
+    }
+    const double z0 = inverted ? -0.3 : 0.3;
+    bodies.push_back(box_body({1, 1, 1}, Vec3(0.2, 0.2, z0), Vec3(1.2, 1.2, z0 + 1.0)));
+    for (ResponseMethod method : {ResponseMethod::naive, ResponseMethod::consistent}) {
+      Contact c(bodies, method);
+      c.run();
+      ASSERT_EQ(c.response.contacts().size(), 1u);
+      const ContactForce& f = c.response.contacts()[0];
+      EXPECT_EQ(f.body_p, 1u);
+      EXPECT_EQ(vertex_position(c.bodies[1].x, f.vertex), Vec3(0.2, 0.2, z0));
+      EXPECT_EQ(f.inverted, inverted);
+      EXPECT_EQ(c.response.counters().inverted_tet_points, inverted ? 1u : 0u);
+      EXPECT_EQ(c.response.counters().unreached_points, 0u);
+      if (inverted) {
+        EXPECT_FALSE(f.resolved);
+        EXPECT_EQ(f.force, Vec3::Zero());
+        std::vector<std::vector<double>> forces;
+        for (const Body& b : c.bodies) forces.emplace_back(b.x.size(), 0.0);
+        std::vector<std::span<double>> spans(forces.begin(), forces.end());
+        c.response.add_forces(spans);
+        for (const auto& fb : forces)
+          for (double v : fb) EXPECT_EQ(v, 0.0);
+        EXPECT_EQ(c.response.linearization(f).k_projector, Mat3::Zero());
+      } else {
+        EXPECT_TRUE(f.resolved);
+        EXPECT_GT(f.depth, 0.0);
+        EXPECT_GT(f.force.norm(), 0.0);
+      }
+    }
+  }
+}
+
 TEST(CollisionCounters, DetectionMatchesAHandCount) {
   // Q = the unit cube (6 tets), P = [0.25, 0.75]^2 x [0.8, 1.3] (6 tets), one cell of size
   // 10 for everything, a 7-bucket table.

@@ -13,6 +13,7 @@
 
 #include "cli_run.hpp"
 #include "mechanical_checks.hpp"
+#include "odestudy/analysis/collide.hpp"
 #include "odestudy/analysis/driver.hpp"
 #include "odestudy/collision/box_mesh.hpp"
 #include "odestudy/integrators/registry.hpp"
@@ -254,6 +255,58 @@ TEST(SoftBodies, BadParametersExitTwoNamingTheValue) {
 // their rounding) and the naive one is not. On the thin slab the naive response flips its
 // direction and lets points through, the consistent one does neither (the notes' claim, which
 // needs the slab resolved by the sphere's mesh: analysis/collide.cpp, README).
+// collide's tunnelled points (analysis/collide.hpp) on constructed states of its --quick slab
+// (9 cm thick): the sphere moved down rigidly, its lowest vertex at a height z_low. In the
+// slab's lower half (z_low = -t / 4) some vertices are below the midplane but inside the slab:
+// not through it, none counted. Wholly below the slab (its top vertex under the bottom face):
+// every vertex is on the far side, all counted.
+TEST(SoftBodies, CollideCountsTunnelledPointsOnTheSlabsFarSideOnly) {
+  const double t = 0.09;
+  const auto s = make_scene({"scene=slab", "spacing=0.03", "thickness=0.09", "kd=0"});
+  const auto& sphere = s->contact().bodies()[0];
+  const Index first = sphere.first, nv = static_cast<Index>(sphere.mesh->vertex_count());
+  const Vec y0 = s->initial_state();
+  double low = HUGE_VAL, high = -HUGE_VAL;
+  for (Index v = 0; v < nv; ++v) {
+    low = std::min(low, y0[3 * (first + v) + 2]);
+    high = std::max(high, y0[3 * (first + v) + 2]);
+  }
+  const auto moved = [&](double z_low) {
+    Vec y = y0;
+    for (Index v = 0; v < nv; ++v) y[3 * (first + v) + 2] += z_low - low;
+    return y;
+  };
+  const Vec half = moved(-0.25 * t);
+  long below_midplane = 0, inside = 0;
+  for (Index v = 0; v < nv; ++v) below_midplane += half[3 * (first + v) + 2] < 0.0;
+  for (const ContactForce& c : s->contact().contacts_at(half.head(s->dofs())).contacts())
+    inside += c.body_p == 0 && c.body_q == 1 && !c.inverted;
+  ASSERT_GT(below_midplane, 0);
+  EXPECT_GE(inside, below_midplane);
+  EXPECT_EQ(collide_tunnelled_points(*s, half), 0);
+  const Vec through = moved(-0.5 * t - 0.01 - (high - low));
+  EXPECT_EQ(collide_tunnelled_points(*s, through), nv);
+  EXPECT_EQ(collide_tunnelled_points(*s, y0), 0);
+}
+
+// collide's parting test: the pair's bodies at their initial state close (not separating),
+// with the velocities reversed they part; the U's halves likewise.
+TEST(SoftBodies, CollideSeparatingIsTheSidesMovingApart) {
+  for (const char* scene : {"scene=pair", "scene=self"}) {
+    const auto s = make_scene({scene, "spacing=0.03", "speed=2"});
+    const std::vector<char> side = collide_contact_sides(*s);
+    long ones = 0;
+    for (char c : side) ones += c;
+    EXPECT_GT(ones, 0) << scene;
+    EXPECT_LT(ones, s->particles()) << scene;
+    Vec y = s->initial_state();
+    EXPECT_FALSE(collide_penetrating(*s, y)) << scene;
+    EXPECT_FALSE(collide_separating(*s, side, y)) << scene;
+    y.tail(s->dofs()) *= -1.0;
+    EXPECT_TRUE(collide_separating(*s, side, y)) << scene;
+  }
+}
+
 TEST(SoftBodies, SlowCollideQuickJsonHasEveryRowAndTheExactConsistentDepth) {
   const CliOutcome o = run_cli("collide --quick --json");
   ASSERT_EQ(o.code, 0) << o.err;
