@@ -4,7 +4,7 @@
 // first kSteps steps of the fall (init() and its symbolic analysis outside the timing), so that
 // factor-pcg's cycle of refactorizations is in every measurement. Solvers: jacobi (today's CG),
 // ic (IC(0) CG), cholmod (the refactor-every-step baseline), factor-pcg (CG preconditioned by
-// an earlier step's factor).
+// an earlier step's factor), auto (the default: ic or cholmod by size, kAutoIcDofs).
 //
 // Counters: ms a step, steps and simulated seconds per wall second, CG iterations,
 // factorizations and fallbacks a step, and the bytes a particle of the solver's storage
@@ -14,9 +14,9 @@
 // log-log) over the sizes that ran. The BLAS the process resolved is in the context.
 //
 // jacobi runs up to n = 64 and ic up to n = 128: beyond, one step takes seconds to minutes
-// (issue 15's measurements). implicit-euler-cg runs with its default solver (cholmod): whether
-// it fails a step at h = 1/60 is the question there; its matrix M - h^2 K differs from
-// baraff-witkin's by the damping term only, so the solvers compare alike.
+// (issue 15's measurements). implicit-euler-cg runs with cholmod: whether it fails a step at
+// h = 1/60 is the question there; its matrix M - h^2 K differs from baraff-witkin's by the
+// damping term only, so the solvers compare alike.
 //
 // Names: fall/METHOD/SOLVER/n:N.
 #include <fmt/format.h>
@@ -43,7 +43,7 @@ struct MethodSolvers {
   std::vector<const char*> solvers;
 };
 const MethodSolvers kMethods[] = {
-    {"baraff-witkin", {"jacobi", "ic", "cholmod", "factor-pcg"}},
+    {"baraff-witkin", {"jacobi", "ic", "cholmod", "factor-pcg", "auto"}},
     {"implicit-euler-cg", {"cholmod"}},
 };
 

@@ -115,9 +115,10 @@ std::vector<ParameterSpec> linear_solve_option_specs() {
           "uses diag(M))"),
       ParameterSpec::choice("preconditioner", {"jacobi", "none"}, 0,
                             "the preconditioner of solver=jacobi (none: plain CG, selects it)"),
-      ParameterSpec::choice("solver", {"jacobi", "ic", "cholmod", "factor-pcg"}, 2,
+      ParameterSpec::choice("solver", {"jacobi", "ic", "cholmod", "factor-pcg", "auto"}, 4,
                             "linear solver: Jacobi CG, IC(0) CG, CHOLMOD Cholesky each step, CG "
-                            "preconditioned by an earlier step's CHOLMOD factor"),
+                            "preconditioned by an earlier step's CHOLMOD factor; auto: ic below "
+                            "3 * 120^2 unknowns, cholmod from there"),
       ParameterSpec::flag("fallback", true,
                           "redo a CG solve that reaches cg_max_iter with CHOLMOD (the pattern "
                           "is analyzed at setup)"),
@@ -135,10 +136,11 @@ LinearSolveOptions linear_solve_options(const Parameters& options) {
   o.matrix_free = options.flag("matrix_free");
   o.jacobi = options.choice("preconditioner") == "jacobi";
   const std::string& solver = options.choice("solver");
-  o.solver = solver == "jacobi"    ? LinearSolver::jacobi
-             : solver == "ic"      ? LinearSolver::ic
-             : solver == "cholmod" ? LinearSolver::cholmod
-                                   : LinearSolver::factor_pcg;
+  o.solver = solver == "jacobi"       ? LinearSolver::jacobi
+             : solver == "ic"         ? LinearSolver::ic
+             : solver == "cholmod"    ? LinearSolver::cholmod
+             : solver == "factor-pcg" ? LinearSolver::factor_pcg
+                                      : LinearSolver::automatic;
   o.fallback = options.flag("fallback");
   o.refactor_iterations = options.integer("refactor_iter");
   // matrix_free=true and preconditioner=none are the CG's own options: they select it over
@@ -153,8 +155,35 @@ LinearSolveOptions linear_solve_options(const Parameters& options) {
   return o;
 }
 
-double linearized_implicit_bytes(const NetworkSize& size, const LinearSolveOptions& options) {
+double factorization_iterations(double flops, double factor_entries, double a_entries) {
+  const double rate_ratio = 0.75 + flops / factor_entries / 92.0;
+  return flops / (rate_ratio * (4.0 * factor_entries + 2.0 * a_entries));
+}
+
+LinearSolver chosen_solver(LinearSolver requested, double dofs) {
+  if (requested != LinearSolver::automatic) return requested;
+  return dofs < static_cast<double>(kAutoIcDofs) ? LinearSolver::ic : LinearSolver::cholmod;
+}
+
+const char* solver_name(LinearSolver solver) {
+  switch (solver) {
+    case LinearSolver::jacobi:
+      return "jacobi";
+    case LinearSolver::ic:
+      return "ic";
+    case LinearSolver::cholmod:
+      return "cholmod";
+    case LinearSolver::factor_pcg:
+      return "factor-pcg";
+    case LinearSolver::automatic:
+      break;
+  }
+  return "auto";
+}
+
+double linearized_implicit_bytes(const NetworkSize& size, LinearSolveOptions options) {
   const double dofs = size.dofs();
+  options.solver = chosen_solver(options.solver, dofs);
   const double k = size.jacobian_entries();
   // x, v, f, Kv, b, dv, the matrix-free scratch, mass, free, the diagonal and CG's four.
   double bytes = 17.0 * 8.0 * dofs;
@@ -176,6 +205,7 @@ LinearizedImplicitEuler::LinearizedImplicitEuler(const MethodInfo& info, bool im
                                                  LinearSolveOptions options)
     : info_(info),
       implicit_damping_(implicit_damping),
+      requested_solver_(options.solver),
       options_(options),
       kind_(options.definite ? Stiffness::spring_definite : Stiffness::spring) {}
 
@@ -191,6 +221,7 @@ void LinearizedImplicitEuler::init(const Problem& p, double t0, const Vec& y0) {
   system_ = p.mechanical();
   const MechanicalSystem& m = *system_;
   const Eigen::Index n = m.dofs();
+  options_.solver = chosen_solver(requested_solver_, static_cast<double>(n));
   damping_ = implicit_damping_ && m.velocity_dependent();
   for (Vec* v : {&x_, &v_, &f_, &kv_, &b_, &dv_, &q_, &kq_, &dq_}) v->resize(n);
   cg_.resize(n);
@@ -284,12 +315,13 @@ void LinearizedImplicitEuler::build_system_pattern() {
   if (options_.solver == LinearSolver::cholmod || options_.solver == LinearSolver::factor_pcg ||
       options_.fallback) {
     cholesky_.analyze(A);
-    // One CG iteration: a solve with L and L^T (2 flops an entry each) and a product with A.
     factorization_cost_ =
-        cholesky_.factorization_flops() /
-        (4.0 * cholesky_.factor_entries() + 2.0 * static_cast<double>(A.nonZeros()));
+        factorization_iterations(cholesky_.factorization_flops(), cholesky_.factor_entries(),
+                                 static_cast<double>(A.nonZeros()));
   }
   factor_valid_ = false;
+  direct_steps_left_ = 0;
+  direct_run_ = 1;
 }
 
 void LinearizedImplicitEuler::apply_matrix_free(double h, CRef p, VRef out) {
@@ -412,8 +444,16 @@ void LinearizedImplicitEuler::schedule_refactorization(long iterations) {
                                                    : static_cast<double>(iterations) > average;
 }
 
+long LinearizedImplicitEuler::cut_iterations() const {
+  return std::max(1L, std::lround(factorization_cost_));
+}
+
 StepStatus LinearizedImplicitEuler::solve_system(double h, StepStats& stats) {
   const LinearSolver solver = options_.solver;
+  if (solver == LinearSolver::factor_pcg && direct_steps_left_ > 0) {
+    --direct_steps_left_;
+    return solve_directly(stats);
+  }
   if (solver == LinearSolver::cholmod ||
       (solver == LinearSolver::factor_pcg && (!factor_valid_ || refactor_due_)))
     return solve_directly(stats);
@@ -445,14 +485,30 @@ StepStatus LinearizedImplicitEuler::solve_system(double h, StepStats& stats) {
       }
       return cg_kernels::dot(r, z);
     };
-    cg = preconditioned_cg_with(apply_A, apply_P, b_, dv_, options_.tol, options_.max_iterations,
-                                cg_);
+    // factor-pcg: past the factorization's cost the old factor has lost against a new one
+    // (unless refactor_iter fixes the schedule).
+    const long cap = solver == LinearSolver::factor_pcg && options_.refactor_iterations == 0
+                         ? std::min(options_.max_iterations, cut_iterations())
+                         : options_.max_iterations;
+    cg = preconditioned_cg_with(apply_A, apply_P, b_, dv_, options_.tol, cap, cg_);
+    if (solver == LinearSolver::factor_pcg && cg.outcome == CgResult::Outcome::max_iterations &&
+        cap < options_.max_iterations) {
+      // Cut short: this step by a new factor, the next direct_run_ steps too, and a longer run
+      // after the next cut (the old factors keep losing while A moves this fast).
+      stats.linear_iterations += cg.iterations;
+      direct_steps_left_ = direct_run_;
+      direct_run_ = std::min(2 * direct_run_, kMaxDirectRun);
+      return solve_directly(stats);
+    }
   }
   ++stats.linear_solves;
   stats.linear_iterations += cg.iterations;
   stats.last_residual = cg.relative_residual;
   if (cg.outcome == CgResult::Outcome::converged) {
-    if (solver == LinearSolver::factor_pcg) schedule_refactorization(cg.iterations);
+    if (solver == LinearSolver::factor_pcg) {
+      schedule_refactorization(cg.iterations);
+      direct_run_ = 1;  // the old factor won: try it again right after the next refactorization
+    }
     return StepStatus::ok;
   }
   // A CG at its cap is redone directly; an indefinite A would fail the factorization too.

@@ -152,8 +152,29 @@ CgResult preconditioned_cg(const ApplyA& apply_A, CRef inverse_diagonal, CRef b,
 //   factor_pcg  CG preconditioned by the CHOLMOD factor of an earlier step's A; refactorized
 //               when a step's iterations exceed the average cost a step since the last
 //               factorization (in units of one CG iteration, the factorization counted by its
-//               flops), or a fixed count refactor_iter; a fresh factor solves directly.
-enum class LinearSolver { jacobi, ic, cholmod, factor_pcg };
+//               cost, factorization_iterations() below), or a fixed count refactor_iter; a fresh
+//               factor solves directly. Without refactor_iter, a CG that reaches the
+//               factorization's cost is cut short and the step solved by a new factor (it can
+//               no longer beat a refactorization), and the steps after such a cut refactorize
+//               without trying the CG, for twice as many steps after each further cut (1, 2,
+//               4, ... up to kMaxDirectRun): then a step costs at most one refactorization
+//               plus the cut CG's share, where the old factor is a poor preconditioner.
+//   automatic   ic for systems of fewer than kAutoIcDofs unknowns, cholmod from there
+//               (chosen_solver below; the crossover measured by bench_solvers).
+enum class LinearSolver { jacobi, ic, cholmod, factor_pcg, automatic };
+
+// solver=auto's crossover: IC(0) CG below this many unknowns, CHOLMOD from there. Measured
+// by bench_solvers (baraff-witkin, default cloth falling at h = 1/60, quiet run of
+// reports/performance.md): ic's time a step over cholmod's was 0.49, 0.67, 1.02 at n = 32,
+// 64, 128 (3 n^2 unknowns), a ratio whose logarithm, interpolated linearly in log n, crosses 0
+// at n = 124; so IC(0) below n = 120, 3 * 120^2 unknowns.
+inline constexpr Eigen::Index kAutoIcDofs = 3 * 120 * 120;
+// The solver that `requested` runs on a system of `dofs` unknowns (automatic resolved).
+LinearSolver chosen_solver(LinearSolver requested, double dofs);
+// The option's name of a solver ("jacobi", "ic", "cholmod", "factor-pcg", "auto").
+const char* solver_name(LinearSolver solver);
+// factor-pcg: the longest run of steps that refactorize without trying the CG.
+inline constexpr long kMaxDirectRun = 64;
 
 struct LinearSolveOptions {
   bool definite = true;  // K = spring_definite (else spring)
@@ -161,7 +182,7 @@ struct LinearSolveOptions {
   long max_iterations = 1000;
   bool matrix_free = false;
   bool jacobi = true;  // Jacobi preconditioner (else none), for solver jacobi
-  LinearSolver solver = LinearSolver::cholmod;
+  LinearSolver solver = LinearSolver::automatic;
   // A CG solve that reaches max_iterations is redone by CHOLMOD (the pattern is analyzed in
   // init() when this is on, for every assembled solver).
   bool fallback = true;
@@ -177,12 +198,24 @@ LinearSolveOptions linear_solve_options(const Parameters& options);
 // Estimated bytes of LinearizedImplicitEuler's storage on a spring network: vectors, K, D, A
 // and their maps, and the factor the options need (CHOLMOD's entries from kFactorFill below,
 // with its temporaries; IC(0): A's lower triangle).
-double linearized_implicit_bytes(const NetworkSize& size, const LinearSolveOptions& options);
+double linearized_implicit_bytes(const NetworkSize& size, LinearSolveOptions options);
 // CHOLMOD's factor of A on a grid cloth holds about kFactorFill dofs log2(particles) entries
 // (nested-dissection fill of a 2D grid grows as N log N): its symbolic analysis gives 11.1,
 // 13.5, 14.7, 18.6 and 18.3 times dofs log2(particles) at n = 16, 32, 64, 128 and 256, so 20
 // bounds them (tests/test_linear_solvers.cpp checks it at n = 16 ... 64).
 inline constexpr double kFactorFill = 20.0;
+// factor-pcg's price of a refactorization in CG iterations (a solve with L and L^T, 2 flops
+// an entry each, and a product with A): CHOLMOD's supernodal factorization runs its flops
+// (dense BLAS-3 updates) faster than a solve runs its (memory-bound triangular sweeps), the
+// more so the larger its supernodes, that is the more flops an entry of the factor. Issue 15's
+// quiet measurement on the cloth at h = 1/60 (OpenBLAS; factorization_flops() over the
+// refactorization's time against 4 factor_entries() over a solve's) gives rate ratios 1.8,
+// 3.2, 5.0, 7.4 at n = 32, 64, 128, 256, where the factor has 115, 196, 409, 607 flops an
+// entry; the least-squares line through them, 0.75 + (flops an entry) / 92, is within 11%
+// of each. So a refactorization is priced at about 14 to 21 iterations there (the measured
+// time ratios of a refactorization to a solve are 16, 15, 19, 19), not the 25 to 142 that
+// its flops alone would say.
+double factorization_iterations(double flops, double factor_entries, double a_entries);
 
 // A = M - c h D - h^2 K (c = 1 when D is given, else 0) with the rows and columns of the fixed
 // DOFs (inverse mass 0) those of the identity, on a pattern built once (the union of K's,
@@ -222,6 +255,8 @@ class LinearizedImplicitEuler final : public Integrator {
   const MethodInfo& info() const override { return info_; }
   std::optional<std::string> not_applicable(const Problem& p) const override;
   void init(const Problem& p, double t0, const Vec& y0) override;
+  // The solver the last init() chose (solver=auto resolved by the system's size).
+  LinearSolver solver() const { return options_.solver; }
   [[nodiscard]] StepStatus step(const Problem& p, double t, double h, Vec& y,
                                 StepStats& stats) override;
 
@@ -241,10 +276,13 @@ class LinearizedImplicitEuler final : public Integrator {
   StepStatus cg_status(const CgResult& cg, StepStats& stats) const;
   // factor_pcg: after a step that took `iterations` CG iterations with the old factor.
   void schedule_refactorization(long iterations);
+  // factor_pcg: a CG that reached this many iterations costs more than a refactorization.
+  long cut_iterations() const;
 
   const MethodInfo& info_;
   bool implicit_damping_;
-  LinearSolveOptions options_;
+  LinearSolver requested_solver_;  // as given (automatic before init() chose)
+  LinearSolveOptions options_;     // with the chosen solver
   Stiffness kind_;
 
   const MechanicalSystem* system_ = nullptr;
@@ -267,6 +305,9 @@ class LinearizedImplicitEuler final : public Integrator {
   double factorization_cost_ = 0.0;
   double cost_since_factorization_ = 0.0;
   long steps_since_factorization_ = 0;
+  // factor_pcg: steps left to refactorize without the CG, and the length of the next such run.
+  long direct_steps_left_ = 0;
+  long direct_run_ = 1;
 };
 
 }  // namespace odestudy

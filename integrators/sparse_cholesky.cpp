@@ -34,10 +34,27 @@ struct SparseCholesky::Impl {
   cholmod_dense* y = nullptr;
   cholmod_dense* e = nullptr;
   long failed_column = -1;
+  double lnz = 0.0;  // of the analysis
 
   Impl() {
     single_threaded_blas();
     cholmod_start(&common);
+    configure(Ordering::best);
+  }
+  // The ordering: CHOLMOD's default suite (a given permutation, AMD, METIS) keeps the one whose
+  // factor has the fewest nonzeros, but stops after AMD when AMD's factor costs under 500 flops
+  // a nonzero. On the cloth at h = 1/60 AMD's costs 495 at n = 128, where METIS's factor has 6%
+  // fewer nonzeros and 20% fewer flops (9.94e6 against 1.057e7, 4.20e9 against 5.23e9 flops);
+  // at n = 32 and 64 AMD's has fewer. The pattern is analyzed once, so best always tries the
+  // whole suite (nmethods = 3: given, skipped without one; AMD; METIS).
+  void configure(Ordering ordering) {
+    cholmod_defaults(&common);
+    if (ordering == Ordering::best) {
+      common.nmethods = 3;
+    } else {
+      common.nmethods = 1;
+      common.method[0].ordering = ordering == Ordering::amd ? CHOLMOD_AMD : CHOLMOD_METIS;
+    }
     common.supernodal = CHOLMOD_SUPERNODAL;
     common.print = 0;  // failures are reported through factorize()'s result
     common.error_handler = nullptr;
@@ -62,11 +79,13 @@ cholmod_sparse lower_view(const SpMat& A) {
 SparseCholesky::SparseCholesky() : impl_(std::make_unique<Impl>()) {}
 SparseCholesky::~SparseCholesky() = default;
 
-void SparseCholesky::analyze(const SpMat& A) {
+void SparseCholesky::analyze(const SpMat& A, Ordering ordering) {
   Impl& m = *impl_;
   if (m.factor != nullptr) cholmod_free_factor(&m.factor, &m.common);
   cholmod_sparse view = lower_view(A);
+  m.configure(ordering);
   m.factor = cholmod_analyze(&view, &m.common);
+  m.lnz = m.common.lnz;
   if (m.factor == nullptr)
     throw std::runtime_error(
         fmt::format("CHOLMOD's symbolic analysis failed (status {})", m.common.status));
@@ -109,6 +128,30 @@ double SparseCholesky::factor_bytes() const {
   return 8.0 * factor_entries() +
          index_bytes * (static_cast<double>(L->is_super ? L->ssize : L->nzmax) +
                         4.0 * static_cast<double>(L->n));
+}
+
+double SparseCholesky::factor_nonzeros() const {
+  return impl_->lnz;
+}
+
+std::string SparseCholesky::ordering() const {
+  const cholmod_factor* L = impl_->factor;
+  if (L == nullptr) return "none";
+  switch (L->ordering) {
+    case CHOLMOD_NATURAL:
+    case CHOLMOD_POSTORDERED:
+      return "natural";
+    case CHOLMOD_GIVEN:
+      return "given";
+    case CHOLMOD_AMD:
+      return "amd";
+    case CHOLMOD_METIS:
+      return "metis";
+    case CHOLMOD_NESDIS:
+      return "nesdis";
+    default:
+      return "other";
+  }
 }
 
 double SparseCholesky::factorization_flops() const {

@@ -7,10 +7,11 @@
 // SparseCholesky: A = P^T L L^T P by CHOLMOD's supernodal factorization (T. A. Davis,
 // "Direct Methods for Sparse Linear Systems", SIAM 2006; Y. Chen, T. A. Davis, W. W. Hager
 // and S. Rajamanickam, "Algorithm 887: CHOLMOD", ACM TOMS 35(3), 2008), the fill-reducing
-// ordering P (AMD, or METIS when AMD fills more) chosen by the symbolic analysis, which also
-// gives the factor's size and flop count before any value is known. CHOLMOD's numeric
-// factorization allocates its own temporaries (a permuted copy of A, the supernodal update
-// matrix) per call and frees them; its solve allocates nothing after the first.
+// ordering P (AMD or METIS, whichever fills less; both always tried) chosen by the symbolic
+// analysis, which also gives the factor's size and flop count before any value is known.
+// CHOLMOD's numeric factorization allocates its own temporaries (a permuted copy of A, the
+// supernodal update matrix) per call and frees them; its solve allocates nothing after the
+// first.
 //
 // IncompleteCholesky: IC(0), L with the pattern of A's lower triangle in A's own (grid)
 // order, L L^T = A on that pattern (Saad, "Iterative Methods for Sparse Linear Systems",
@@ -35,9 +36,12 @@ class SparseCholesky {
   SparseCholesky(const SparseCholesky&) = delete;
   SparseCholesky& operator=(const SparseCholesky&) = delete;
 
+  // The fill-reducing orderings analyze() may try: the one of AMD and METIS whose factor has
+  // fewer nonzeros (best), or one alone.
+  enum class Ordering { best, amd, metis };
   // Symbolic analysis of A's pattern (A symmetric, both triangles stored; the lower one is
   // read). Allocates the factor's structure.
-  void analyze(const SpMat& A);
+  void analyze(const SpMat& A, Ordering ordering = Ordering::best);
   bool analyzed() const;
   // Numeric factorization of A (the analyzed pattern); false when A is not positive definite.
   [[nodiscard]] bool factorize(const SpMat& A);
@@ -49,6 +53,11 @@ class SparseCholesky {
   double factor_entries() const;
   double factor_bytes() const;
   double factorization_flops() const;
+  // The factor's nonzeros without the supernodal blocks' zeros (CHOLMOD's lnz, by which it
+  // picks the ordering).
+  double factor_nonzeros() const;
+  // The fill-reducing ordering the analysis chose: "amd", "metis", ... ("none" before it).
+  std::string ordering() const;
   // The column at which the last factorize() found A not positive definite.
   long failed_column() const;
 

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
+#include <array>
 #include <chrono>
 #include <nlohmann/json.hpp>
 #include <random>
@@ -109,7 +110,10 @@ TEST(LinearSolvers, EachGivesTheDenseSolvesStep) {
     const double h = implicit_damping ? kFrame : 1e-3;
     for (const std::string& solver : kSolvers) {
       SCOPED_TRACE(name + " solver=" + solver);
-      auto m = method(name, {"solver=" + solver, fmt::format("cg_tol={}", tol)});
+      // refactor_iter: factor-pcg's CG runs to convergence even where a refactorization
+      // would be cheaper (at n = 6, it costs fewer iterations than the CG needs).
+      auto m = method(name, {"solver=" + solver, fmt::format("cg_tol={}", tol),
+                             solver == "factor-pcg" ? "refactor_iter=1000" : "refactor_iter=0"});
       Vec y = c.y;
       m->init(*c.p, 0.0, y);
       // Two steps: factor-pcg solves the first directly and the second by CG with the first
@@ -199,6 +203,141 @@ TEST(LinearSolvers, DirectSolveReportsAnIndefiniteMatrix) {
   StepStats stats;
   ASSERT_EQ(m->step(*p, 0.0, 0.05, y, stats), StepStatus::linear_solve_failed);
   EXPECT_NE(stats.message.find("not positive definite"), std::string::npos) << stats.message;
+}
+
+// The pattern of baraff-witkin's A on p's initial state (the values unfilled).
+ImplicitSystemMatrix system_pattern(const Problem& p) {
+  const MechanicalSystem& m = *p.mechanical();
+  Vec x(m.dofs()), v(m.dofs());
+  m.split(p.initial_state(), x, v);
+  SpMat K, D;
+  m.force_jacobians(0.0, x, v, &K, &D, Stiffness::spring_definite);
+  ImplicitSystemMatrix A;
+  A.build(K, &D, m.inverse_mass());
+  return A;
+}
+
+// solver=auto, the default: IC(0) CG below kAutoIcDofs unknowns, CHOLMOD from there.
+TEST(LinearSolvers, AutoPicksBySize) {
+  const double crossover = static_cast<double>(kAutoIcDofs);
+  EXPECT_EQ(chosen_solver(LinearSolver::automatic, crossover - 1.0), LinearSolver::ic);
+  EXPECT_EQ(chosen_solver(LinearSolver::automatic, crossover), LinearSolver::cholmod);
+  for (LinearSolver s :
+       {LinearSolver::jacobi, LinearSolver::ic, LinearSolver::cholmod, LinearSolver::factor_pcg}) {
+    EXPECT_EQ(chosen_solver(s, 1.0), s);
+    EXPECT_EQ(chosen_solver(s, 1e9), s);
+  }
+  EXPECT_EQ(Parameters(find_integrator("baraff-witkin")->options).choice("solver"), "auto");
+  EXPECT_EQ(Parameters(find_integrator("implicit-euler-cg")->options).choice("solver"), "auto");
+}
+
+// The run and the memory estimate of solver=auto are the chosen solver's, bit for bit.
+void expect_auto_runs(int n, const std::string& chosen, long steps) {
+  SCOPED_TRACE(n);
+  auto p = make_problem("cloth", {fmt::format("n={}", n)});
+  auto automatic = method("baraff-witkin", {});
+  auto explicitly = method("baraff-witkin", {"solver=" + chosen});
+  Vec y_auto = p->initial_state();
+  Vec y_chosen = y_auto;
+  automatic->init(*p, 0.0, y_auto);
+  explicitly->init(*p, 0.0, y_chosen);
+  EXPECT_EQ(solver_name(dynamic_cast<const LinearizedImplicitEuler&>(*automatic).solver()), chosen);
+  StepStats auto_stats, chosen_stats;
+  for (long k = 0; k < steps; ++k) {
+    const double t = static_cast<double>(k) * kFrame;
+    ASSERT_EQ(automatic->step(*p, t, kFrame, y_auto, auto_stats), StepStatus::ok);
+    ASSERT_EQ(explicitly->step(*p, t, kFrame, y_chosen, chosen_stats), StepStatus::ok);
+  }
+  EXPECT_EQ(y_auto, y_chosen);
+  EXPECT_EQ(auto_stats.linear_iterations, chosen_stats.linear_iterations);
+  EXPECT_EQ(auto_stats.factorizations, chosen_stats.factorizations);
+  EXPECT_EQ(auto_stats.linear_iterations > 0, chosen == "ic");
+  const NetworkSize size = find_problem("cloth")->size(p->parameters());
+  const IntegratorEntry& entry = *find_integrator("baraff-witkin");
+  Parameters o(entry.options);
+  const double auto_bytes = entry.memory(size, o);
+  o.set("solver", chosen);
+  EXPECT_EQ(auto_bytes, entry.memory(size, o));
+}
+
+TEST(LinearSolvers, AutoRunsIcBelowTheCrossover) {
+  expect_auto_runs(16, "ic", 20);
+}
+// n = 120: 3 * 120^2 = kAutoIcDofs unknowns, the first cloth that takes CHOLMOD.
+TEST(LinearSolvers, AutoRunsCholmodFromTheCrossoverSlow) {
+  expect_auto_runs(120, "cholmod", 1);
+}
+
+// factor-pcg cuts a CG at the factorization's cost (factorization_iterations) and solves that
+// step by a new factor; the steps after a cut are
+// direct, 1, 2, 4, ... of them. On the default cloth's fall (n = 16) at h = 1/60, per step.
+TEST(LinearSolvers, FactorPcgCutsTheCgAtTheFactorizationsCost) {
+  auto p = make_problem("cloth", {"n=16"});
+  Vec y = p->initial_state();
+  const ImplicitSystemMatrix A = system_pattern(*p);
+  SparseCholesky cholesky;
+  cholesky.analyze(A.matrix());
+  const long cost = std::max(1L, std::lround(factorization_iterations(
+                                     cholesky.factorization_flops(), cholesky.factor_entries(),
+                                     static_cast<double>(A.matrix().nonZeros()))));
+  auto pcg = method("baraff-witkin", {"solver=factor-pcg"});
+  pcg->init(*p, 0.0, y);
+  StepStats total;
+  long cuts = 0, direct_run = 0, expected_run = 1;
+  for (long k = 0; k < 60; ++k) {
+    const StepStats before = total;
+    ASSERT_EQ(pcg->step(*p, static_cast<double>(k) * kFrame, kFrame, y, total), StepStatus::ok)
+        << total.message;
+    const long iterations = total.linear_iterations - before.linear_iterations;
+    const long factorizations = total.factorizations - before.factorizations;
+    EXPECT_LE(iterations, cost) << "step " << k;
+    EXPECT_EQ(total.linear_solves - before.linear_solves, 1);
+    if (direct_run > 0) {  // after a cut: a refactorization without CG
+      EXPECT_EQ(iterations, 0) << "step " << k;
+      EXPECT_EQ(factorizations, 1) << "step " << k;
+      --direct_run;
+    } else if (iterations > 0 && factorizations == 1) {  // the cut: a new factor solves it
+      EXPECT_EQ(iterations, cost) << "step " << k;
+      ++cuts;
+      direct_run = expected_run;
+      expected_run = std::min(2 * expected_run, kMaxDirectRun);
+    } else if (iterations > 0) {  // a CG that converged with the old factor
+      EXPECT_EQ(factorizations, 0) << "step " << k;
+      expected_run = 1;
+    }
+  }
+  EXPECT_EQ(total.solver_fallbacks, 0);
+  EXPECT_GT(cuts, 0) << "the old factor loses on this fall";
+  RecordProperty("cut_at_iterations", static_cast<int>(cost));
+  RecordProperty("cuts", static_cast<int>(cuts));
+  RecordProperty("factorizations", static_cast<int>(total.factorizations));
+}
+
+// The symbolic analysis keeps whichever of AMD and METIS fills less (CHOLMOD's choice among
+// the orderings tried, by the factor's entries). At n = 128 CHOLMOD's default would have
+// stopped after AMD (under 500 flops an entry of its factor), and METIS fills less.
+TEST(LinearSolvers, AnalysisKeepsTheOrderingThatFillsLess) {
+  for (int n : {32, 128}) {
+    SCOPED_TRACE(n);
+    const ImplicitSystemMatrix A = system_pattern(*make_problem("cloth", {fmt::format("n={}", n)}));
+    SparseCholesky cholesky;
+    cholesky.analyze(A.matrix());
+    // Each ordering alone.
+    auto alone = [&](SparseCholesky::Ordering ordering) {
+      SparseCholesky c;
+      c.analyze(A.matrix(), ordering);
+      return std::array<double, 2>{c.factor_nonzeros(), c.factorization_flops()};
+    };
+    const auto amd = alone(SparseCholesky::Ordering::amd);
+    const auto metis = alone(SparseCholesky::Ordering::metis);
+    EXPECT_EQ(cholesky.ordering(), metis[0] < amd[0] ? "metis" : "amd");
+    EXPECT_EQ(cholesky.factor_nonzeros(), std::min(amd[0], metis[0]));
+    EXPECT_EQ(cholesky.factorization_flops(), metis[0] < amd[0] ? metis[1] : amd[1]);
+    if (n == 128) {
+      EXPECT_LT(amd[1], 500.0 * amd[0]) << "CHOLMOD's default stops at AMD here";
+      EXPECT_LT(metis[0], amd[0]);
+    }
+  }
 }
 
 // IC(0) is exact where the factor has no fill: on a tridiagonal SPD matrix L L^T = A.
