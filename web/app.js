@@ -58,11 +58,13 @@ const state = {
   shownTimes: [],
   rafTimes: [],
   sceneWaiters: [],
-  textAt: 0,
-  textTimer: null,
+  panelAt: -Infinity, // performance.now() of the last update of the panel's words and plots
+  textFrame: null, // the frame whose words the panel shows
   shownStatus: null,
   energy: [],
   cg: [],
+  plotted: 0, // plot samples recorded; the plots are redrawn when it changes
+  plottedShown: -1,
   energyScale: null,
   errors: [],
 };
@@ -238,9 +240,37 @@ function applyDisplay() {
 for (const id of ['show-mesh', 'show-springs', 'show-points'])
   $(id).addEventListener('change', applyDisplay);
 
+// base64 (RFC 4648, with padding) straight into the bytes of a Float32Array, four characters
+// to three bytes: no string or array per frame (atob and a copy were two 12 KB allocations a
+// frame for the 32 x 32 cloth). The server writes little-endian float32 (app/serve/session.cpp),
+// as every platform a browser runs on stores them.
+const BASE64_VALUE = new Uint8Array(128);
+for (let i = 0; i < 64; ++i) {
+  BASE64_VALUE['ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/'.charCodeAt(i)] = i;
+}
 function decodePositions(base64, into) {
-  const bytes = Uint8Array.from(atob(base64), (c) => c.charCodeAt(0));
-  into.set(new Float32Array(bytes.buffer));
+  const bytes = new Uint8Array(into.buffer, into.byteOffset, into.byteLength);
+  let end = base64.length;
+  while (end > 0 && base64.charCodeAt(end - 1) === 61) --end; // '=' padding
+  const size = Math.floor((end * 3) / 4);
+  if (size !== bytes.length) {
+    throw new Error(`a frame of ${size} bytes of positions for ${bytes.length} expected`);
+  }
+  let o = 0, i = 0;
+  for (; i + 4 <= end; i += 4) {
+    const v = (BASE64_VALUE[base64.charCodeAt(i)] << 18) |
+      (BASE64_VALUE[base64.charCodeAt(i + 1)] << 12) |
+      (BASE64_VALUE[base64.charCodeAt(i + 2)] << 6) | BASE64_VALUE[base64.charCodeAt(i + 3)];
+    bytes[o++] = v >> 16;
+    bytes[o++] = (v >> 8) & 255;
+    bytes[o++] = v & 255;
+  }
+  if (i < end) { // 2 or 3 characters left: 1 or 2 bytes
+    let v = 0;
+    for (let k = 0; k < 4; ++k) v = (v << 6) | (i + k < end ? BASE64_VALUE[base64.charCodeAt(i + k)] : 0);
+    bytes[o++] = v >> 16;
+    if (o < size) bytes[o++] = (v >> 8) & 255;
+  }
 }
 
 // Frames the camera, once per scene, on the particles' bounding box extended downwards by its
@@ -312,10 +342,20 @@ function drawFrame(f) {
 orbit.addEventListener('change', () => { viewChanged = true; });
 window.addEventListener('resize', () => { viewChanged = true; });
 
+// The one animation loop: the view at every new engine frame, the panel's words and plots
+// at most 10 times a second (a reader sees no more; each change of text or plot is style,
+// layout, paint and raster of the panel, work that on software rendering shares the CPU with
+// drawing the view) and at once when the status changes.
 function animate(now) {
   requestAnimationFrame(animate);
   state.animationFrames += 1;
   state.rafTimes.push(now);
+  const f = state.frame;
+  if (f && (f.status !== state.shownStatus || now - state.panelAt >= 100)) {
+    state.panelAt = now;
+    if (f !== state.textFrame) showText(f);
+    if (state.plotted !== state.plottedShown) drawPlots();
+  }
   if (state.fresh && drawn && state.frame) {
     state.drawnSeq = state.frame.seq;
     if (drawFrame(state.frame)) {
@@ -542,9 +582,7 @@ function onScene(sc) {
   fillOptions(sc);
   setH(sc.dt);
   placeHmax(sc);
-  state.energy = [];
-  state.cg = [];
-  state.energyScale = null;
+  clearPlots();
   for (const resolve of state.sceneWaiters.splice(0)) resolve(sc);
 }
 
@@ -582,55 +620,56 @@ function onFrame(f) {
   state.fresh = true;
   state.received += 1;
   recordPlots(f);
-  // The words and numbers at most 10 times a second (each change of text costs a layout), at
-  // once when the status changes, and the newest frame's in the end.
-  const wait = 100 - (performance.now() - state.textAt);
-  if (f.status !== state.shownStatus || wait <= 0) {
-    showText(f);
-  } else if (!state.textTimer) {
-    state.textTimer = setTimeout(() => showText(state.frame), wait);
-  }
+}
+
+// Writes to the page only what changed (setting textContent replaces the text node and
+// invalidates layout and paint even when the text is the same; reading it forces nothing).
+function put(id, property, value) {
+  const element = $(id);
+  if (element[property] !== value) element[property] = value;
 }
 
 function showText(f) {
-  clearTimeout(state.textTimer);
-  state.textTimer = null;
-  state.textAt = performance.now();
+  state.textFrame = f;
   state.shownStatus = f.status;
   const sc = state.scene;
-  const status = $('status');
-  status.textContent = statusWords(f, sc);
-  status.className = `status ${f.status}`;
-  $('engine-message').textContent = f.message;
-  $('pause').textContent = f.paused ? 'Run' : 'Pause';
-  $('realtime').checked = f.realtime;
-  if (document.activeElement !== $('substeps')) $('substeps').value = f.substeps;
-  $('r-t').textContent = `${num(f.t, 4)} s, step ${f.step}`;
-  $('r-energy').textContent = f.energy === null ? 'n/a'
-    : `${num(f.energy, 4)} J (at the start ${num(f.energy0, 4)} J)`;
+  put('status', 'textContent', statusWords(f, sc));
+  put('status', 'className', `status ${f.status}`);
+  put('engine-message', 'textContent', f.message);
+  put('pause', 'textContent', f.paused ? 'Run' : 'Pause');
+  put('realtime', 'checked', f.realtime);
+  // Not while a person types a number in.
+  if (document.activeElement !== $('substeps')) put('substeps', 'value', String(f.substeps));
+  put('r-t', 'textContent', `${num(f.t, 4)} s, step ${f.step}`);
+  put('r-energy', 'textContent', f.energy === null ? 'n/a'
+    : `${num(f.energy, 4)} J (at the start ${num(f.energy0, 4)} J)`);
   const c = f.cost;
   if (c.steps > 0) {
-    $('r-cost').textContent = `${num(c.rhs_per_step, 3)} force evaluations, ` +
+    put('r-cost', 'textContent', `${num(c.rhs_per_step, 3)} force evaluations, ` +
       `${num(c.cg_per_step, 3)} CG iterations, ` +
       (c.factorizations_per_step > 0 ? `${num(c.factorizations_per_step, 3)} factorizations, ` : '') +
       `${num(c.seconds_per_step * 1e6, 3)} µs ` +
-      `(${c.steps} steps a frame)`;
+      `(${c.steps} steps a frame)`);
   }
-  $('r-wall').textContent = f.wall_per_sim_second === null ? '–'
-    : `${num(f.wall_per_sim_second, 3)} s (compute ${num(f.compute_per_sim_second, 2)} s)`;
-  $('r-fps').textContent = `server ${num(f.fps, 3)}, shown ${state.shownTimes.length}`;
+  put('r-wall', 'textContent', f.wall_per_sim_second === null ? '–'
+    : `${num(f.wall_per_sim_second, 3)} s (compute ${num(f.compute_per_sim_second, 2)} s)`);
+  put('r-fps', 'textContent', `server ${num(f.fps, 3)}, shown ${state.shownTimes.length}`);
+}
+
+function clearPlots() {
+  state.energy = [];
+  state.cg = [];
+  state.energyScale = null;
+  state.plotted += 1;
 }
 
 function recordPlots(f) {
   const c = f.cost;
   // Time went back (Reset): the plots start again.
   const last = state.energy[state.energy.length - 1];
-  if (last && f.t < last[0]) {
-    state.energy = [];
-    state.cg = [];
-    state.energyScale = null;
-  }
+  if (last && f.t < last[0]) clearPlots();
   if (c.steps > 0 && f.energy !== null) {
+    state.plotted += 1;
     state.energy.push([f.t, f.energy]);
     state.cg.push([f.t, c.cg_per_step]);
     if (state.energy.length > 600) state.energy.shift();
@@ -642,8 +681,18 @@ function recordPlots(f) {
 // Plots: energy (log |E| once it has grown a hundredfold past its first half second) and CG
 // iterations per step.
 
+// willReadFrequently: a canvas in memory, drawn by the page's own process. Without it Chromium
+// draws 2D canvases through the GPU process, and on software WebGL each redraw then waits for
+// that process (GPU backpressure, RasterImplementation::Finish in a trace), which is busy
+// rendering and compositing the view.
+const contexts = new Map();
+function context2d(canvas) {
+  if (!contexts.has(canvas)) contexts.set(canvas, canvas.getContext('2d', { willReadFrequently: true }));
+  return contexts.get(canvas);
+}
+
 function plot(canvas, series, { log = false, color = '#2f5fb3' } = {}) {
-  const ctx = canvas.getContext('2d');
+  const ctx = context2d(canvas);
   const w = canvas.width, h = canvas.height;
   ctx.clearRect(0, 0, w, h);
   if (series.length < 2) return null;
@@ -669,6 +718,7 @@ function plot(canvas, series, { log = false, color = '#2f5fb3' } = {}) {
 }
 
 function drawPlots() {
+  state.plottedShown = state.plotted;
   const e = state.energy;
   if (e.length > 0 && state.energyScale === null && e[e.length - 1][0] - e[0][0] >= 0.5) {
     state.energyScale = Math.max(...e.map(([, y]) => Math.abs(y)), 1e-12);
@@ -676,10 +726,9 @@ function drawPlots() {
   const grown = state.energyScale !== null &&
     Math.max(...e.map(([, y]) => Math.abs(y))) > 100 * state.energyScale;
   plot($('energy-plot'), e, { log: grown, color: grown ? '#b3261e' : '#2f5fb3' });
-  $('energy-scale').textContent = grown ? '(log |E|: it has grown)' : '(J, linear)';
+  put('energy-scale', 'textContent', grown ? '(log |E|: it has grown)' : '(J, linear)');
   plot($('cg-plot'), state.cg, { color: '#1b7f3b' });
 }
-setInterval(drawPlots, 100);
 
 // ------------------------------------------------------------------------------------------
 // Presets: the report's teaching runs on the 32 x 32 cloth, each step from the scene's

@@ -72,6 +72,16 @@ const configs = [
   { name: 'demo-stream20', page: 'demo', control: { fps: 20 } },
   { name: 'demo-nopanel', page: 'demo',
     tweak: () => { document.getElementById('panel').style.visibility = 'hidden'; } },
+  // The demo without its side panel (display: none; the view keeps its 930 px): the panel's
+  // whole cost, layout, paint, raster and compositing.
+  { name: 'demo-nopanel-none', page: 'demo',
+    tweak: () => {
+      document.getElementById('panel').style.display = 'none';
+      Object.assign(document.getElementById('view').style, { flex: 'none', width: '930px' });
+    } },
+  // The demo with its two plot canvases out of the layout (display: none).
+  { name: 'demo-noplots', page: 'demo',
+    tweak: () => { for (const c of document.querySelectorAll('canvas.plot')) c.style.display = 'none'; } },
   { name: 'mesh-basic', page: 'mesh', material: 'basic' },
   { name: 'mesh-normal', page: 'mesh', material: 'normal' },
   { name: 'mesh-dpr0.5', page: 'mesh', dpr: 0.5 },
@@ -310,6 +320,7 @@ async function measure(config, { url, child }) {
     await cdp.send('Tracing.start', { transferMode: 'ReportEvents',
       traceConfig: { includedCategories: ['viz', 'disabled-by-default-devtools.timeline.frame',
         ...(option('--profile', null) ? ['gpu', 'cc', 'toplevel', 'skia', 'blink', 'v8',
+          'devtools.timeline',
           'disabled-by-default-devtools.timeline', '__metadata'] : [])] } });
     await sleep(200);
     const a = { c: config.sync ? {} : await counters(), cpu: cpu() };
@@ -342,7 +353,7 @@ async function measure(config, { url, child }) {
         busy[key] = (busy[key] ?? 0) + e.dur / 1e6 / dt;
       }
       console.error(`${config.name}: seconds per second in trace slices (nested slices overlap)`);
-      for (const [k, v] of Object.entries(busy).sort((x, y) => y[1] - x[1]).slice(0, 25)) {
+      for (const [k, v] of Object.entries(busy).sort((x, y) => y[1] - x[1]).slice(0, Math.max(25, Number(option('--profile', 0))))) {
         console.error(`  ${v.toFixed(3)} ${k.slice(0, 140)}`);
       }
     }
