@@ -15,6 +15,10 @@
 //              Display::FrameDisplayed in the GPU process, counted between two trace markers)
 //   gpu, renderer  CPU seconds per second of Chromium's GPU process (SwiftShader rasterizes
 //              WebGL and the page there) and of the page's renderer process (its JavaScript)
+//   chromium   CPU seconds per second of all of Chromium's processes (browser, network, GPU,
+//              renderer): with the kernel's autogroup scheduling (Debian's default), nice
+//              orders processes within their session only, so under load what Chromium and the
+//              server started here get together is one session's share of the 2 cores
 // and, for the sync configurations, how many frames SwiftShader renders per second when the page
 // renders back to back without requestAnimationFrame (each frame finished by a 1-pixel
 // readPixels): the rasterizer's own ceiling for that scene.
@@ -25,7 +29,10 @@
 // 32 x 32 grid (1922 triangles) with the demo's material and lights; cloth also moves its
 // vertices every frame and recomputes the normals, as the demo does with each engine frame.
 // The demo is the page itself with the server running the 32 x 32 cloth, symplectic Euler at
-// 0.95 of its predicted limit, real time (the preset the fps check of run.mjs uses).
+// 0.95 of its predicted limit, real time (the preset the fps check of run.mjs uses); its
+// variants hide or remove the panel or its plots, or change what the server sends.
+// --profile N prints the N busiest trace slices of each configuration (threads of the GPU
+// process and the renderer by name).
 import { spawn } from 'node:child_process';
 import fs from 'node:fs';
 import os from 'node:os';
@@ -255,11 +262,12 @@ function chromiumProcesses(browserPid) {
     for (let p = pid; p > 1; p = parent.get(p) ?? 0) if (p === browserPid) return true;
     return false;
   };
-  const found = {};
+  const found = { all: [] };
   for (const pid of parent.keys()) {
     if (pid === browserPid || !descends(pid)) continue;
     try {
       const cmd = fs.readFileSync(`/proc/${pid}/cmdline`, 'utf8');
+      if (cmd.includes('chromium')) found.all.push(pid);
       if (cmd.includes('--type=gpu-process')) found.gpu = pid;
       if (cmd.includes('--type=renderer')) found.renderer = pid;
     } catch {
@@ -312,7 +320,8 @@ async function measure(config, { url, child }) {
     // One browser at a time: its processes are this process's descendants.
     const pids = chromiumProcesses(process.pid);
     const cpu = () => ({ gpu: cpuSeconds(pids.gpu), renderer: cpuSeconds(pids.renderer),
-      server: cpuSeconds(child.pid) });
+      server: cpuSeconds(child.pid),
+      chromium: pids.all.reduce((sum, pid) => sum + cpuSeconds(pid), 0) });
     const cdp = await page.context().newCDPSession(page);
     const events = [];
     cdp.on('Tracing.dataCollected', (e) => events.push(...e.value));
@@ -369,6 +378,7 @@ async function measure(config, { url, child }) {
       gpu: (b.cpu.gpu - a.cpu.gpu) / dt,
       renderer: (b.cpu.renderer - a.cpu.renderer) / dt,
       server: (b.cpu.server - a.cpu.server) / dt,
+      chromium: (b.cpu.chromium - a.cpu.chromium) / dt,
     };
     if (config.page === 'demo') {
       result.server_fps = b.c.fps;
@@ -412,16 +422,18 @@ for (let r = 0; r < rounds; ++r) {
 }
 const f = (x, d = 1) => (x === null ? '-' : x.toFixed(d));
 const table = ['| configuration | rAF/s | drawn/s | submitted/s | displayed/s | GPU process CPU | ' +
-  'renderer CPU | server CPU |', '| --- | --- | --- | --- | --- | --- | --- | --- |'];
+  'renderer CPU | all Chromium CPU | server CPU |',
+  '| --- | --- | --- | --- | --- | --- | --- | --- | --- |'];
 const summary = {};
 for (const c of configs) {
   const m = (k) => median(runs[c.name].map((x) => x[k]));
   summary[c.name] = { raf: m('raf'), drawn: m('drawn'), submitted: m('submitted'),
     displayed: m('displayed'), gpu: m('gpu'), server: m('server'),
-    renderer: m('renderer'), runs: runs[c.name] };
+    renderer: m('renderer'), chromium: m('chromium'), runs: runs[c.name] };
   table.push(`| ${c.name} | ${f(m('raf'))} | ${f(m('drawn'))} | ${f(m('submitted'))} | ` +
     `${f(m('displayed'))} | ` +
-    `${f(m('gpu'), 2)} | ${f(m('renderer'), 2)} | ${f(m('server'), 2)} |`);
+    `${f(m('gpu'), 2)} | ${f(m('renderer'), 2)} | ${f(m('chromium'), 2)} | ` +
+    `${f(m('server'), 2)} |`);
 }
 console.log(table.join('\n'));
 console.log(`medians over ${rounds} rounds of ${seconds} s; load average (1 min) after each ` +
