@@ -244,10 +244,9 @@ for (const id of ['show-mesh', 'show-springs', 'show-points'])
 // to three bytes: no string or array per frame (atob and a copy were two 12 KB allocations a
 // frame for the 32 x 32 cloth). The server writes little-endian float32 (app/serve/session.cpp),
 // as every platform a browser runs on stores them.
+const BASE64_DIGITS = 'ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/';
 const BASE64_VALUE = new Uint8Array(128);
-for (let i = 0; i < 64; ++i) {
-  BASE64_VALUE['ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/'.charCodeAt(i)] = i;
-}
+for (let i = 0; i < 64; ++i) BASE64_VALUE[BASE64_DIGITS.charCodeAt(i)] = i;
 function decodePositions(base64, into) {
   const bytes = new Uint8Array(into.buffer, into.byteOffset, into.byteLength);
   let end = base64.length;
@@ -267,7 +266,9 @@ function decodePositions(base64, into) {
   }
   if (i < end) { // 2 or 3 characters left: 1 or 2 bytes
     let v = 0;
-    for (let k = 0; k < 4; ++k) v = (v << 6) | (i + k < end ? BASE64_VALUE[base64.charCodeAt(i + k)] : 0);
+    for (let k = 0; k < 4; ++k) {
+      v = (v << 6) | (i + k < end ? BASE64_VALUE[base64.charCodeAt(i + k)] : 0);
+    }
     bytes[o++] = v >> 16;
     if (o < size) bytes[o++] = (v >> 8) & 255;
   }
@@ -635,7 +636,7 @@ function showText(f) {
   const sc = state.scene;
   put('status', 'textContent', statusWords(f, sc));
   put('status', 'className', `status ${f.status}`);
-  put('engine-message', 'textContent', f.message);
+  put('engine-message', 'textContent', f.message ?? '');
   put('pause', 'textContent', f.paused ? 'Run' : 'Pause');
   put('realtime', 'checked', f.realtime);
   // Not while a person types a number in.
@@ -687,7 +688,9 @@ function recordPlots(f) {
 // rendering and compositing the view.
 const contexts = new Map();
 function context2d(canvas) {
-  if (!contexts.has(canvas)) contexts.set(canvas, canvas.getContext('2d', { willReadFrequently: true }));
+  if (!contexts.has(canvas)) {
+    contexts.set(canvas, canvas.getContext('2d', { willReadFrequently: true }));
+  }
   return contexts.get(canvas);
 }
 

@@ -88,7 +88,9 @@ const configs = [
     } },
   // The demo with its two plot canvases out of the layout (display: none).
   { name: 'demo-noplots', page: 'demo',
-    tweak: () => { for (const c of document.querySelectorAll('canvas.plot')) c.style.display = 'none'; } },
+    tweak: () => {
+      for (const c of document.querySelectorAll('canvas.plot')) c.style.display = 'none';
+    } },
   { name: 'mesh-basic', page: 'mesh', material: 'basic' },
   { name: 'mesh-normal', page: 'mesh', material: 'normal' },
   { name: 'mesh-dpr0.5', page: 'mesh', dpr: 0.5 },
