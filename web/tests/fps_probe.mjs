@@ -15,6 +15,10 @@
 //              Display::FrameDisplayed in the GPU process, counted between two trace markers)
 //   gpu, renderer  CPU seconds per second of Chromium's GPU process (SwiftShader rasterizes
 //              WebGL and the page there) and of the page's renderer process (its JavaScript)
+//   chromium   CPU seconds per second of all of Chromium's processes (browser, network, GPU,
+//              renderer): with the kernel's autogroup scheduling (Debian's default), nice
+//              orders processes within their session only, so under load what Chromium and the
+//              server started here get together is one session's share of the 2 cores
 // and, for the sync configurations, how many frames SwiftShader renders per second when the page
 // renders back to back without requestAnimationFrame (each frame finished by a 1-pixel
 // readPixels): the rasterizer's own ceiling for that scene.
@@ -25,7 +29,10 @@
 // 32 x 32 grid (1922 triangles) with the demo's material and lights; cloth also moves its
 // vertices every frame and recomputes the normals, as the demo does with each engine frame.
 // The demo is the page itself with the server running the 32 x 32 cloth, symplectic Euler at
-// 0.95 of its predicted limit, real time (the preset the fps check of run.mjs uses).
+// 0.95 of its predicted limit, real time (the preset the fps check of run.mjs uses); its
+// variants hide or remove the panel or its plots, or change what the server sends.
+// --profile N prints the N busiest trace slices of each configuration (threads of the GPU
+// process and the renderer by name).
 import { spawn } from 'node:child_process';
 import fs from 'node:fs';
 import os from 'node:os';
@@ -72,6 +79,18 @@ const configs = [
   { name: 'demo-stream20', page: 'demo', control: { fps: 20 } },
   { name: 'demo-nopanel', page: 'demo',
     tweak: () => { document.getElementById('panel').style.visibility = 'hidden'; } },
+  // The demo without its side panel (display: none; the view keeps its 930 px): the panel's
+  // whole cost, layout, paint, raster and compositing.
+  { name: 'demo-nopanel-none', page: 'demo',
+    tweak: () => {
+      document.getElementById('panel').style.display = 'none';
+      Object.assign(document.getElementById('view').style, { flex: 'none', width: '930px' });
+    } },
+  // The demo with its two plot canvases out of the layout (display: none).
+  { name: 'demo-noplots', page: 'demo',
+    tweak: () => {
+      for (const c of document.querySelectorAll('canvas.plot')) c.style.display = 'none';
+    } },
   { name: 'mesh-basic', page: 'mesh', material: 'basic' },
   { name: 'mesh-normal', page: 'mesh', material: 'normal' },
   { name: 'mesh-dpr0.5', page: 'mesh', dpr: 0.5 },
@@ -245,11 +264,12 @@ function chromiumProcesses(browserPid) {
     for (let p = pid; p > 1; p = parent.get(p) ?? 0) if (p === browserPid) return true;
     return false;
   };
-  const found = {};
+  const found = { all: [] };
   for (const pid of parent.keys()) {
     if (pid === browserPid || !descends(pid)) continue;
     try {
       const cmd = fs.readFileSync(`/proc/${pid}/cmdline`, 'utf8');
+      if (cmd.includes('chromium')) found.all.push(pid);
       if (cmd.includes('--type=gpu-process')) found.gpu = pid;
       if (cmd.includes('--type=renderer')) found.renderer = pid;
     } catch {
@@ -302,7 +322,8 @@ async function measure(config, { url, child }) {
     // One browser at a time: its processes are this process's descendants.
     const pids = chromiumProcesses(process.pid);
     const cpu = () => ({ gpu: cpuSeconds(pids.gpu), renderer: cpuSeconds(pids.renderer),
-      server: cpuSeconds(child.pid) });
+      server: cpuSeconds(child.pid),
+      chromium: pids.all.reduce((sum, pid) => sum + cpuSeconds(pid), 0) });
     const cdp = await page.context().newCDPSession(page);
     const events = [];
     cdp.on('Tracing.dataCollected', (e) => events.push(...e.value));
@@ -310,6 +331,7 @@ async function measure(config, { url, child }) {
     await cdp.send('Tracing.start', { transferMode: 'ReportEvents',
       traceConfig: { includedCategories: ['viz', 'disabled-by-default-devtools.timeline.frame',
         ...(option('--profile', null) ? ['gpu', 'cc', 'toplevel', 'skia', 'blink', 'v8',
+          'devtools.timeline',
           'disabled-by-default-devtools.timeline', '__metadata'] : [])] } });
     await sleep(200);
     const a = { c: config.sync ? {} : await counters(), cpu: cpu() };
@@ -342,7 +364,7 @@ async function measure(config, { url, child }) {
         busy[key] = (busy[key] ?? 0) + e.dur / 1e6 / dt;
       }
       console.error(`${config.name}: seconds per second in trace slices (nested slices overlap)`);
-      for (const [k, v] of Object.entries(busy).sort((x, y) => y[1] - x[1]).slice(0, 25)) {
+      for (const [k, v] of Object.entries(busy).sort((x, y) => y[1] - x[1]).slice(0, Math.max(25, Number(option('--profile', 0))))) {
         console.error(`  ${v.toFixed(3)} ${k.slice(0, 140)}`);
       }
     }
@@ -358,6 +380,7 @@ async function measure(config, { url, child }) {
       gpu: (b.cpu.gpu - a.cpu.gpu) / dt,
       renderer: (b.cpu.renderer - a.cpu.renderer) / dt,
       server: (b.cpu.server - a.cpu.server) / dt,
+      chromium: (b.cpu.chromium - a.cpu.chromium) / dt,
     };
     if (config.page === 'demo') {
       result.server_fps = b.c.fps;
@@ -401,16 +424,18 @@ for (let r = 0; r < rounds; ++r) {
 }
 const f = (x, d = 1) => (x === null ? '-' : x.toFixed(d));
 const table = ['| configuration | rAF/s | drawn/s | submitted/s | displayed/s | GPU process CPU | ' +
-  'renderer CPU | server CPU |', '| --- | --- | --- | --- | --- | --- | --- | --- |'];
+  'renderer CPU | all Chromium CPU | server CPU |',
+  '| --- | --- | --- | --- | --- | --- | --- | --- | --- |'];
 const summary = {};
 for (const c of configs) {
   const m = (k) => median(runs[c.name].map((x) => x[k]));
   summary[c.name] = { raf: m('raf'), drawn: m('drawn'), submitted: m('submitted'),
     displayed: m('displayed'), gpu: m('gpu'), server: m('server'),
-    renderer: m('renderer'), runs: runs[c.name] };
+    renderer: m('renderer'), chromium: m('chromium'), runs: runs[c.name] };
   table.push(`| ${c.name} | ${f(m('raf'))} | ${f(m('drawn'))} | ${f(m('submitted'))} | ` +
     `${f(m('displayed'))} | ` +
-    `${f(m('gpu'), 2)} | ${f(m('renderer'), 2)} | ${f(m('server'), 2)} |`);
+    `${f(m('gpu'), 2)} | ${f(m('renderer'), 2)} | ${f(m('chromium'), 2)} | ` +
+    `${f(m('server'), 2)} |`);
 }
 console.log(table.join('\n'));
 console.log(`medians over ${rounds} rounds of ${seconds} s; load average (1 min) after each ` +
