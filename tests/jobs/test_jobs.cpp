@@ -126,10 +126,11 @@ TEST(Jobs, AKilledJobIsAFailedPartAndItsDataIsKept) {
   const Outcome o = run_process({ODESTUDY_CLI, "report", "--quick", "--part", "stability", "--part",
                                  "cloth", "--no-render", "--out", dir.string()},
                                 {}, 240.0, [&](pid_t report) {
-                                  // The first cloth run: a job process whose command line is the
-                                  // report's, busy.
+                                  // The first busy job process (the quick report's largest
+                                  // jobs take 0.15 to 0.2 s of processor time; polled every
+                                  // 20 ms).
                                   for (pid_t p : descendants(report))
-                                    if (cpu_seconds(p) > 0.3 && !killed) {
+                                    if (cpu_seconds(p) > 0.08 && !killed) {
                                       killed = ::kill(p, SIGKILL) == 0;
                                       return false;
                                     }
