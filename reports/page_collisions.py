@@ -167,15 +167,16 @@ def collisions_page(data):
             "the largest |d − d_true| over its penetrating vertices at the start, relative to "
             "the pressed depth; d_true is the vertex's distance below the box's top face), "
             "*flips* (the slab: sign changes of the force's vertical direction on a sphere "
-            "vertex between consecutive steps in contact), *tunnelled* (the slab: sphere "
-            "vertices below the slab's deformed midsurface at the end), *force jump* (the "
-            "largest change of the contact forces in one step over their largest value: "
-            "continuous forces give O(h)), *energy gain* ((E(t_p) − E(0)) / E(0) of the "
-            "undamped bounce at h, h/2, ..., t_p the first step after contact at which no "
-            "point penetrates, up to 4 t_end: E has no term for the penalty's stored energy, "
-            "which is zero only there; a dash where the scene starts in contact or the bodies "
-            "do not part), *CVODE netf* (CVODE's error-test failures: a discontinuous force "
-            "shows there). A dash elsewhere: the quantity does not apply to the scene.")
+            "vertex between consecutive steps in contact), *tunnelled* (the slab: sphere vertices "
+            "on the slab's far side at the end: below its deformed midsurface and in none of its "
+            "tets), *force jump* (the largest change of the contact forces in one step over their "
+            "largest value: continuous forces give O(h)), *energy gain* ((E(t_p) − E(0)) / E(0) "
+            "of the undamped bounce at h, h/2, ..., t_p the first step after contact at which no "
+            "point penetrates and the two sides move apart, up to 4 t_end: E has no term for the "
+            "penalty's stored energy, which is zero only there; a dash where the scene starts in "
+            "contact or the bodies do not part), *CVODE netf* (CVODE's error-test failures: a "
+            "discontinuous force shows there). A dash elsewhere: the quantity does not apply to "
+            "the scene.")
         s.table(["scene", "method", "depth error", "flips", "tunnelled", "force jump",
                  "energy gain at h, h/2, ...", "CVODE netf", "h [s]", "status"],
                 [[r["scene"], r["method"], r.get("depth_error"), r.get("direction_flips"),
@@ -189,7 +190,7 @@ def collisions_page(data):
             parts.append(
                 "On the slab the naive response's force flips "
                 f"{page.num(sn['direction_flips'], 'd')} times and leaves "
-                f"{page.num(sn['tunnelled_points'], 'd')} sphere vertices below the midsurface; "
+                f"{page.num(sn['tunnelled_points'], 'd')} sphere vertices on the slab's far side; "
                 f"the consistent one flips {page.num(sc['direction_flips'], 'd')} times and "
                 f"leaves {page.num(sc['tunnelled_points'], 'd')}. CVODE rejects "
                 f"{page.num(sn['cvode_error_test_failures'], 'd')} steps with the naive force "

@@ -354,13 +354,15 @@ def implicit_steps(doc, md, plt, figures, target):
         ns = ok_sizes(runs[key])
         target(f"h = 1/60, {key[0]} / {key[1]}: cost exponent in particles, n = {ns[0]} .. "
                f"{ns[-1]}", p, lambda v: v <= 1.2, "<= 1.2" if ns[-1] == 256 else "reported")
+    # The default solver is `auto` (ic or cholmod by size); runs made before it existed: cholmod.
+    default = "auto" if ("baraff-witkin", "auto") in runs else "cholmod"
     for n, goal in ((32, 60), (64, 30)):
-        e = runs.get(("baraff-witkin", "cholmod"), {}).get(n)
+        e = runs.get(("baraff-witkin", default), {}).get(n)
         best = max(((by_n[n]["steps_per_wall_s"], key[1]) for key, by_n in runs.items()
                     if key[0] == "baraff-witkin" and n in by_n and "error" not in by_n[n]),
                    default=None)
         target(f"real time: baraff-witkin n = {n}, steps per wall second, default solver "
-               "(cholmod)", e["steps_per_wall_s"] if e and "error" not in e else None,
+               f"({default})", e["steps_per_wall_s"] if e and "error" not in e else None,
                lambda v, g=goal: v >= g, f">= {goal}")
         if best:
             target(f"real time: baraff-witkin n = {n}, steps per wall second, fastest solver "
