@@ -104,9 +104,18 @@ inline double thread_cpu_seconds(pid_t pid, const std::string& name) {
   return 0.0;
 }
 
-// Kills every descendant of this process and reaps them; returns how many there were.
+// Kills every descendant of this process and reaps them; returns how many there were. A process
+// already ending when the command returns (an MPI daemon or rank torn down just after mpirun's
+// exit: slower under the sanitizers on a loaded machine) gets up to 2 s to end on its own; what
+// is still there then is a leftover.
 inline std::size_t kill_leftovers() {
-  const std::set<pid_t> left = descendants(::getpid());
+  std::set<pid_t> left = descendants(::getpid());
+  for (int i = 0; i < 100 && !left.empty(); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    while (::waitpid(-1, nullptr, WNOHANG) > 0) {
+    }
+    left = descendants(::getpid());
+  }
   for (pid_t p : left) ::kill(p, SIGKILL);
   for (pid_t p : left) ::waitpid(p, nullptr, 0);
   while (::waitpid(-1, nullptr, WNOHANG) > 0) {
