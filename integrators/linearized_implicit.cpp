@@ -100,6 +100,24 @@ std::vector<int> offsets_in(const SpMat& from, const SpMat& to) {
   return map;
 }
 
+// The `solver` option's names, one table for the spec, the parse and solver_name(); the
+// default (auto) last.
+struct SolverName {
+  const char* name;
+  LinearSolver solver;
+};
+constexpr std::array<SolverName, 5> kSolverNames = {{{"jacobi", LinearSolver::jacobi},
+                                                     {"ic", LinearSolver::ic},
+                                                     {"cholmod", LinearSolver::cholmod},
+                                                     {"factor-pcg", LinearSolver::factor_pcg},
+                                                     {"auto", LinearSolver::automatic}}};
+
+std::vector<std::string> solver_names() {
+  std::vector<std::string> names;
+  for (const SolverName& n : kSolverNames) names.emplace_back(n.name);
+  return names;
+}
+
 }  // namespace
 
 std::vector<ParameterSpec> linear_solve_option_specs() {
@@ -115,7 +133,7 @@ std::vector<ParameterSpec> linear_solve_option_specs() {
           "uses diag(M))"),
       ParameterSpec::choice("preconditioner", {"jacobi", "none"}, 0,
                             "the preconditioner of solver=jacobi (none: plain CG, selects it)"),
-      ParameterSpec::choice("solver", {"jacobi", "ic", "cholmod", "factor-pcg", "auto"}, 4,
+      ParameterSpec::choice("solver", solver_names(), kSolverNames.size() - 1,
                             "linear solver: Jacobi CG, IC(0) CG, CHOLMOD Cholesky each step, CG "
                             "preconditioned by an earlier step's CHOLMOD factor; auto: ic below "
                             "3 * 120^2 unknowns, cholmod from there"),
@@ -136,11 +154,9 @@ LinearSolveOptions linear_solve_options(const Parameters& options) {
   o.matrix_free = options.flag("matrix_free");
   o.jacobi = options.choice("preconditioner") == "jacobi";
   const std::string& solver = options.choice("solver");
-  o.solver = solver == "jacobi"       ? LinearSolver::jacobi
-             : solver == "ic"         ? LinearSolver::ic
-             : solver == "cholmod"    ? LinearSolver::cholmod
-             : solver == "factor-pcg" ? LinearSolver::factor_pcg
-                                      : LinearSolver::automatic;
+  o.solver = std::find_if(kSolverNames.begin(), kSolverNames.end(), [&](const SolverName& n) {
+               return solver == n.name;
+             })->solver;  // the spec accepts only these names
   o.fallback = options.flag("fallback");
   o.refactor_iterations = options.integer("refactor_iter");
   // matrix_free=true and preconditioner=none are the CG's own options: they select it over
@@ -166,19 +182,9 @@ LinearSolver chosen_solver(LinearSolver requested, double dofs) {
 }
 
 const char* solver_name(LinearSolver solver) {
-  switch (solver) {
-    case LinearSolver::jacobi:
-      return "jacobi";
-    case LinearSolver::ic:
-      return "ic";
-    case LinearSolver::cholmod:
-      return "cholmod";
-    case LinearSolver::factor_pcg:
-      return "factor-pcg";
-    case LinearSolver::automatic:
-      break;
-  }
-  return "auto";
+  return std::find_if(kSolverNames.begin(), kSolverNames.end(),
+                      [&](const SolverName& n) { return n.solver == solver; })
+      ->name;
 }
 
 double linearized_implicit_bytes(const NetworkSize& size, LinearSolveOptions options) {
