@@ -257,6 +257,10 @@ Server::Server(ServerOptions options) : impl_(std::make_unique<Impl>(std::move(o
   const int threads = static_cast<int>(impl_->options.limits.max_sessions) + kSpareThreads;
   impl_->http.new_task_queue = [threads] { return new httplib::ThreadPool(threads); };
   impl_->http.set_keep_alive_timeout(2);
+  // Each frame goes out when written: with Nagle's algorithm a frame written while the previous
+  // one waits for its (delayed) acknowledgement was held back up to 40 ms, and frames arrived in
+  // bursts (gaps of 0 and 40-50 ms at 60 frames a second).
+  impl_->http.set_tcp_nodelay(true);
   // A JavaScript MIME type that httplib does not compress: it would brotli three.js (2 MB) at
   // quality 11 for every page load, 12 s here, where sending it over loopback takes a
   // millisecond. (Any JavaScript MIME type serves for module scripts.)
