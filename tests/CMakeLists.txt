@@ -69,7 +69,7 @@ endif()
 # web/node_modules they are skipped (exit 77) with the reason; one at a time, as each runs a
 # browser besides the server.
 find_program(ODESTUDY_NODE node)
-foreach(check loads gravity diverges implicit drag screenshot bad-value)
+foreach(check loads gravity diverges implicit drag screenshot bad-value queue)
   if(ODESTUDY_NODE)
     add_test(NAME Browser.${check}
              COMMAND ${ODESTUDY_NODE} ${PROJECT_SOURCE_DIR}/web/tests/run.mjs ${check}
@@ -81,5 +81,10 @@ foreach(check loads gravity diverges implicit drag screenshot bad-value)
   set_tests_properties(Browser.${check} PROPERTIES
     LABELS browser SKIP_RETURN_CODE 77 TIMEOUT 300 RESOURCE_LOCK browser)
 endforeach()
+
+# The page's frame queue without a browser (node only; default suite).
+if(ODESTUDY_NODE)
+  add_test(NAME Web.frame_queue COMMAND ${ODESTUDY_NODE} ${PROJECT_SOURCE_DIR}/web/tests/frame_queue.test.mjs)
+endif()
 
 include(${CMAKE_CURRENT_SOURCE_DIR}/consumer/tests.cmake)

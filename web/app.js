@@ -6,6 +6,7 @@
 import * as THREE from 'three';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
 import { vertexLitMaterial } from './vertex_lit.js';
+import { FrameQueue } from './frame_queue.js';
 
 const $ = (id) => document.getElementById(id);
 
@@ -49,8 +50,9 @@ const state = {
   problems: [],
   integrators: [],
   scene: null,
-  frame: null,
-  fresh: false, // a frame not drawn yet
+  frame: null, // the frame the view shows (the panel's words are this frame's)
+  newest: null, // the newest frame received
+  queue: new FrameQueue(), // frames received, not drawn yet (web/frame_queue.js)
   drawnSeq: -1, // the seq of the frame drawn last
   received: 0,
   shown: 0,
@@ -343,28 +345,31 @@ function drawFrame(f) {
 orbit.addEventListener('change', () => { viewChanged = true; });
 window.addEventListener('resize', () => { viewChanged = true; });
 
-// The one animation loop: the view at every new engine frame, the panel's words and plots
-// at most 10 times a second (a reader sees no more; each change of text or plot is style,
-// layout, paint and raster of the panel, work that on software rendering shares the CPU with
-// drawing the view) and at once when the status changes.
+// The one animation loop: the view at the next queued engine frame (one per animation frame,
+// web/frame_queue.js), the panel's words and plots, those of the frame drawn, at most 10 times
+// a second (a reader sees no more; each change of text or plot is style, layout, paint and
+// raster of the panel, work that on software rendering shares the CPU with drawing the view)
+// and at once when the status changes.
 function animate(now) {
   requestAnimationFrame(animate);
   state.animationFrames += 1;
   state.rafTimes.push(now);
+  const next = drawn ? state.queue.take() : null;
+  if (next) {
+    if (next.status !== 'ok' && state.frame?.status === 'ok') state.stoppedAt = now;
+    state.frame = next;
+    state.drawnSeq = next.seq;
+    if (drawFrame(next)) {
+      state.shown += 1;
+      state.shownTimes.push(now);
+      viewChanged = true;
+    }
+  }
   const f = state.frame;
   if (f && (f.status !== state.shownStatus || now - state.panelAt >= 100)) {
     state.panelAt = now;
     if (f !== state.textFrame) showText(f);
     if (state.plotted !== state.plottedShown) drawPlots();
-  }
-  if (state.fresh && drawn && state.frame) {
-    state.drawnSeq = state.frame.seq;
-    if (drawFrame(state.frame)) {
-      state.shown += 1;
-      state.shownTimes.push(now);
-      viewChanged = true;
-    }
-    state.fresh = false;
   }
   while (state.shownTimes.length && now - state.shownTimes[0] > 1000) state.shownTimes.shift();
   while (state.rafTimes.length && now - state.rafTimes[0] > 1000) state.rafTimes.shift();
@@ -584,6 +589,7 @@ function onScene(sc) {
   setH(sc.dt);
   placeHmax(sc);
   clearPlots();
+  state.queue.clear(); // the old scene's frames
   for (const resolve of state.sceneWaiters.splice(0)) resolve(sc);
 }
 
@@ -616,10 +622,10 @@ function statusWords(f, sc) {
 function onFrame(f) {
   const sc = state.scene;
   if (!sc || f.scene !== sc.scene) return;
-  if (f.status !== 'ok' && state.frame?.status === 'ok') state.stoppedAt = performance.now();
-  state.frame = f;
-  state.fresh = true;
   state.received += 1;
+  f.arrival = state.received; // its place in the order of arrival (for the browser tests)
+  state.newest = f;
+  state.queue.push(f);
   recordPlots(f);
 }
 
@@ -768,7 +774,7 @@ function wire() {
   $('h-text').addEventListener('change', () => control({ dt: $('h-text').value }));
   $('realtime').addEventListener('change', () => control({ realtime: $('realtime').checked }));
   $('substeps').addEventListener('change', () => control({ substeps: $('substeps').value }));
-  const togglePause = () => control({ paused: !(state.frame?.paused) });
+  const togglePause = () => control({ paused: !(state.newest?.paused) });
   $('pause').addEventListener('click', togglePause);
   // Space pauses and runs (also while a particle is held).
   window.addEventListener('keydown', (event) => {
@@ -824,13 +830,23 @@ async function start() {
 window.__odestudy = {
   get session() { return state.session; },
   get scene() { return state.scene; },
+  // The frame the view shows, and the newest received (the shown one is at most
+  // queueCapacity - 1 received frames older).
   get frame() { return state.frame; },
+  get newest() { return state.newest; },
+  // The frame whose words the panel shows (one drawn; the panel changes at most 10 times a
+  // second).
+  get textFrame() { return state.textFrame; },
+  get queueCapacity() { return state.queue.capacity; },
+  // The most received frames newer than a frame when it was drawn, and the frames never drawn.
+  get maxLag() { return state.queue.maxLag; },
+  get dropped() { return state.queue.dropped; },
   get received() { return state.received; },
   get shown() { return state.shown; },
   // requestAnimationFrame callbacks since the page loaded (shown counts those that drew a new
   // engine frame).
   get animationFrames() { return state.animationFrames; },
-  // The seq of the frame the view shows (it lags the received frame by up to one render).
+  // The seq of the frame the view shows.
   get drawnSeq() { return state.drawnSeq; },
   get shownPerSecond() { return state.shownTimes.length; },
   get animationFramesPerSecond() { return state.rafTimes.length; },

@@ -14,6 +14,10 @@
 //   screenshot  the view is not blank (its pixels differ from the background); saves the page
 //   bad-value   an out-of-range value shows the server's message, the command line's own, and
 //               the session goes on
+//   queue       the frame queue (web/frame_queue.js) in the running page: the frame shown is
+//               never more than the queue's capacity received frames behind the newest, the
+//               frames shown never go back, the panel's words are those of a frame shown; prints
+//               frames shown and animation frames per second
 // and, not a pass/fail check:
 //   fps         measures the frames the page shows per second (cloth n = 32, symplectic Euler,
 //               real time) over --seconds (default 10) and prints them as JSON
@@ -437,6 +441,59 @@ const checks = {
     expect(f1.status === 'ok' && f1.t > f0.t && f1.received > f0.received,
       `the session goes on: ${f0.t} -> ${f1.t}, ${f1.status}`);
     return `shown: "${shown}"`;
+  },
+
+  async queue({ page }) {
+    await page.click('#presets button:nth-child(2)'); // symplectic Euler just below its limit
+    await page.waitForFunction(() => window.__odestudy.frame.integrator === 'symplectic-euler' &&
+      window.__odestudy.frame.realtime && window.__odestudy.frame.cost.steps > 0, null,
+    { timeout: 30000 });
+    // Watched from the page's own animation frames (after the page's: registered later), over
+    // 5 s: every frame shown, the newest received, the panel's frame and its words.
+    const seen = await page.evaluate(() => new Promise((resolve) => {
+      const o = window.__odestudy;
+      const out = { shown: [], worstLag: 0, texts: [], animationFrames: 0, start: o.shown,
+        received: o.received };
+      const t0 = performance.now();
+      function watch(now) {
+        out.animationFrames += 1;
+        const f = o.frame;
+        if (out.shown.length === 0 || out.shown[out.shown.length - 1].seq !== f.seq) {
+          out.shown.push({ seq: f.seq, step: f.step });
+        }
+        out.worstLag = Math.max(out.worstLag, o.received - f.arrival);
+        const tf = o.textFrame;
+        out.texts.push({ seq: tf.seq, step: tf.step, words: document.getElementById('r-t').textContent });
+        if (now - t0 < 5000) {
+          requestAnimationFrame(watch);
+        } else {
+          Object.assign(out, { seconds: (now - t0) / 1000, shownCount: o.shown - out.start,
+            receivedCount: o.received - out.received, capacity: o.queueCapacity,
+            maxLag: o.maxLag, dropped: o.dropped });
+          resolve(out);
+        }
+      }
+      requestAnimationFrame(watch);
+    }));
+    expect(seen.shown.length > 10, `only ${seen.shown.length} frames shown in 5 s`);
+    // Between two animation frames more frames may arrive; the queue holds at most capacity.
+    expect(seen.worstLag <= seen.capacity, `a frame shown ${seen.worstLag} received frames ` +
+      `behind the newest; the queue's capacity is ${seen.capacity}`);
+    expect(seen.maxLag <= seen.capacity - 1, `drawn ${seen.maxLag} frames behind the newest`);
+    for (let i = 1; i < seen.shown.length; ++i) {
+      expect(seen.shown[i].seq > seen.shown[i - 1].seq,
+        `frame ${seen.shown[i].seq} shown after frame ${seen.shown[i - 1].seq}`);
+    }
+    const shownSeqs = new Set(seen.shown.map((x) => x.seq));
+    for (const t of seen.texts) {
+      expect(t.words.endsWith(`step ${t.step}`), `the panel says "${t.words}" for step ${t.step}`);
+    }
+    const textSeqs = [...new Set(seen.texts.map((t) => t.seq))].slice(1); // the first predates
+    for (const s of textSeqs) expect(shownSeqs.has(s), `the panel's words are of frame ${s}, never shown`);
+    const rate = (n) => (n / seen.seconds).toFixed(1);
+    return `${rate(seen.shownCount)} frames shown, ${rate(seen.animationFrames)} animation frames ` +
+      `and ${rate(seen.receivedCount)} received per second; ${seen.dropped} dropped in all, ` +
+      `at most ${seen.worstLag} received frames behind (capacity ${seen.capacity})`;
   },
 
   async fps({ page }) {
