@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <array>
 #include <atomic>
 #include <chrono>
@@ -548,6 +549,50 @@ TEST(ServeHttp, ADivergedRunStaysDivergedWithoutNanUntilReset) {
   ASSERT_FALSE(fresh.is_null());
   EXPECT_EQ(fresh["integrator"], "implicit-euler-cg");
   EXPECT_EQ(stream.wait_frame()["status"], "ok");
+}
+
+TEST(ServeHttp, AFrameIsOneJsonObjectWithEveryKeyAndTheStatesFloat32Positions) {
+  TestServer s;
+  const std::string id = start_session(s, {{"set", {{"n", 5}}}, {"paused", true}});
+  Stream stream(s, id);
+  const json f = stream.wait_frame([](const json&) { return true; });
+  ASSERT_FALSE(f.is_null());
+  std::vector<std::string> keys;
+  for (const auto& [k, v] : f.items()) keys.push_back(k);
+  std::sort(keys.begin(), keys.end());
+  const std::vector<std::string> documented = {"compute_per_sim_second",
+                                               "cost",
+                                               "diverged_at",
+                                               "drag",
+                                               "energy",
+                                               "energy0",
+                                               "fps",
+                                               "h",
+                                               "h_max",
+                                               "integrator",
+                                               "message",
+                                               "paused",
+                                               "penetration",
+                                               "positions",
+                                               "realtime",
+                                               "scene",
+                                               "seq",
+                                               "status",
+                                               "step",
+                                               "stopped",
+                                               "substeps",
+                                               "t",
+                                               "wall_per_sim_second"};
+  EXPECT_EQ(keys, documented);
+  EXPECT_EQ(f["t"], 0.0);
+  EXPECT_EQ(f["status"], "ok");
+  // Paused at t = 0: the positions are the initial state's, each the float nearest its double.
+  const auto cloth = make_problem("cloth", {"n=5"});
+  const Vec y0 = cloth->initial_state();
+  const std::vector<float> x = decode_positions(f["positions"]);
+  ASSERT_EQ(static_cast<Eigen::Index>(x.size()), cloth->mechanical()->dofs());
+  for (std::size_t i = 0; i < x.size(); ++i)
+    ASSERT_EQ(x[i], static_cast<float>(y0[static_cast<Eigen::Index>(i)])) << "coordinate " << i;
 }
 
 TEST(ServeHttp, RealTimeKeepsSimulatedTimeWithTheWallClock) {

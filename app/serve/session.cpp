@@ -46,10 +46,12 @@ double seconds(Clock::duration d) {
   return std::chrono::duration<double>(d).count();
 }
 
-std::string base64(const unsigned char* data, std::size_t size) {
+// Writes data as base64 (RFC 4648, with padding) into out, whose capacity is kept from frame to
+// frame.
+void base64(const unsigned char* data, std::size_t size, std::string& out) {
   static constexpr char kAlphabet[] =
       "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-  std::string out;
+  out.clear();
   out.reserve((size + 2) / 3 * 4);
   for (std::size_t i = 0; i < size; i += 3) {
     const std::uint32_t b0 = data[i];
@@ -61,16 +63,16 @@ std::string base64(const unsigned char* data, std::size_t size) {
     out += i + 1 < size ? kAlphabet[(w >> 6) & 63] : '=';
     out += i + 2 < size ? kAlphabet[w & 63] : '=';
   }
-  return out;
 }
 
-// The positions x (particle-major) as base64 of little-endian float32.
-std::string positions_base64(CRef x) {
-  std::vector<float> f(static_cast<std::size_t>(x.size()));
+// The positions x (particle-major) as base64 of little-endian float32 into out (floats: the
+// conversion's buffer; both keep their capacity from frame to frame).
+void positions_base64(CRef x, std::vector<float>& floats, std::string& out) {
+  floats.resize(static_cast<std::size_t>(x.size()));
   for (Eigen::Index i = 0; i < x.size(); ++i)
-    f[static_cast<std::size_t>(i)] = static_cast<float>(x[i]);
+    floats[static_cast<std::size_t>(i)] = static_cast<float>(x[i]);
   static_assert(std::endian::native == std::endian::little, "frames send little-endian float32");
-  return base64(reinterpret_cast<const unsigned char*>(f.data()), f.size() * sizeof(float));
+  base64(reinterpret_cast<const unsigned char*>(floats.data()), floats.size() * sizeof(float), out);
 }
 
 nlohmann::json optional_json(const std::optional<double>& v) {
@@ -212,8 +214,10 @@ struct Session::Simulation {
   long pending_steps = 0;
   long scene = 0;
 
-  // The last finite state shown: positions, energy, time and step.
+  // The last finite state shown: positions (base64, and the float32 they encode), energy, time
+  // and step.
   std::string positions;
+  std::vector<float> positions_f32;
   std::optional<double> energy, energy0, penetration;
   double t = 0.0;
   long step = 0;
@@ -240,7 +244,7 @@ struct Session::Simulation {
   long frames = 0;
 
   void show(const Vec& y, double at, long k) {
-    positions = positions_base64(y.head(problem->dofs()));
+    positions_base64(y.head(problem->dofs()), positions_f32, positions);
     energy = problem->energy(y);
     penetration = problem->penetration(y);
     t = at;
@@ -395,7 +399,10 @@ struct Session::Simulation {
     run.reset();
   }
 
-  nlohmann::json frame(Clock::time_point now) {
+  // The frame as an SSE event into text: its JSON with the positions spliced in after the
+  // dump (base64 needs no escaping; nlohmann's dump scanned the 16 KB of the 32 x 32 cloth's
+  // positions character by character for it), so the key comes last in the object.
+  void frame(Clock::time_point now, std::string& text) {
     ++frames;
     samples.push_back({now, t, compute});
     while (samples.size() > 2 && now - samples.front().wall > kWindow) samples.pop_front();
@@ -431,7 +438,6 @@ struct Session::Simulation {
         {"paused", paused},
         {"substeps", substeps},
         {"h_max", optional_json(h_max)},
-        {"positions", positions},
     };
     j["diverged_at"] =
         stopped && stopped->diverged_step
@@ -444,7 +450,12 @@ struct Session::Simulation {
         drag ? nlohmann::json{{"particle", drag->particle},
                               {"target", {drag->target.x(), drag->target.y(), drag->target.z()}}}
              : nlohmann::json();
-    return j;
+    text = "event: frame\ndata: ";
+    text += j.dump();
+    text.pop_back();  // the object's '}'
+    text += ",\"positions\":\"";
+    text += positions;
+    text += "\"}\n\n";
   }
 };
 
@@ -632,18 +643,22 @@ void Session::commit(const Change& change, Setup next) {
   }
 }
 
-void Session::publish(const nlohmann::json& event, bool scene) {
-  const std::string text = event.dump();
+void Session::publish_scene(const nlohmann::json& event) {
+  std::string text = "event: scene\ndata: " + event.dump() + "\n\n";
   {
     std::lock_guard lock(out_mutex_);
-    if (scene) {
-      scene_event_ = text;
-      ++scene_seq_;
-      sent_frame_ = frame_seq_;  // a frame of the old scene is not sent after the new scene
-    } else {
-      frame_event_ = text;
-      ++frame_seq_;
-    }
+    scene_event_.swap(text);
+    ++scene_seq_;
+    sent_frame_ = frame_seq_;  // a frame of the old scene is not sent after the new scene
+  }
+  out_cv_.notify_all();
+}
+
+void Session::publish_frame(std::string& text) {
+  {
+    std::lock_guard lock(out_mutex_);
+    frame_event_.swap(text);  // text keeps the older buffer for the next frame
+    ++frame_seq_;
   }
   out_cv_.notify_all();
 }
@@ -652,6 +667,7 @@ void Session::run() {
   Simulation& s = *sim_;
   auto next_frame = Clock::now();
   auto last_publish = Clock::time_point{};
+  std::string frame_text;
   for (;;) {
     std::deque<std::unique_ptr<Change>> batch;
     {
@@ -666,7 +682,7 @@ void Session::run() {
     try {
       for (auto& c : batch) {
         const nlohmann::json scene = s.apply(*c);
-        if (!scene.is_null()) publish(scene, true);
+        if (!scene.is_null()) publish_scene(scene);
       }
       s.advance(s.steps_for_frame(now, interval, due));
     } catch (const std::exception& e) {
@@ -678,7 +694,8 @@ void Session::run() {
       if (next_frame < now) next_frame = now;  // behind: no burst of frames to catch up
     }
     if (s.frame_steps > 0 || !batch.empty() || now - last_publish >= kHeartbeat) {
-      publish(s.frame(now), false);
+      s.frame(now, frame_text);
+      publish_frame(frame_text);
       last_publish = now;
     }
   }
@@ -706,11 +723,11 @@ std::optional<std::string> Session::next_events(std::chrono::milliseconds timeou
   if (ended_) return std::nullopt;
   std::string text;
   if (scene_seq_ > sent_scene_) {
-    text += "event: scene\ndata: " + scene_event_ + "\n\n";
+    text += scene_event_;
     sent_scene_ = scene_seq_;
   }
   if (frame_seq_ > sent_frame_) {
-    text += "event: frame\ndata: " + frame_event_ + "\n\n";
+    text += frame_event_;
     sent_frame_ = frame_seq_;
   }
   return text;

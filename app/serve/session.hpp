@@ -95,7 +95,9 @@ class Session {
   std::unique_ptr<Change> prepare(const nlohmann::json& c, Setup& next) const;
   void commit(const Change& change, Setup next);
   void run();
-  void publish(const nlohmann::json& event, bool scene);
+  void publish_scene(const nlohmann::json& event);
+  // Publishes the SSE text of a frame; text gets a buffer to reuse.
+  void publish_frame(std::string& text);
 
   const Limits limits_;
   const std::chrono::steady_clock::time_point created_ = std::chrono::steady_clock::now();
@@ -114,7 +116,7 @@ class Session {
   std::deque<std::unique_ptr<Change>> changes_;
   bool stopping_ = false;
 
-  // The newest scene and frame for the stream.
+  // The newest scene and frame for the stream, as SSE events.
   mutable std::mutex out_mutex_;
   std::condition_variable out_cv_;
   std::string scene_event_, frame_event_;
