@@ -3,7 +3,7 @@
 // round, so that the machine's load falls on all alike), medians over the rounds.
 //
 //   node web/tests/fps_probe.mjs [--rounds R] [--seconds S] [--only A,B,...] [--cli PATH]
-//                                [--json FILE]
+//                                [--json FILE] [--other-web DIR [--other-cli PATH] [--other-of NAME]]
 //
 // Each configuration gets a fresh headless /usr/bin/chromium with its flags and one page; after
 // 2 s of warm-up, over S seconds (default 4) it measures
@@ -38,6 +38,7 @@ import fs from 'node:fs';
 import os from 'node:os';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
+import { servedUrl } from './served_url.mjs';
 
 const here = path.dirname(fileURLToPath(import.meta.url));
 const web = path.resolve(here, '..');
@@ -53,8 +54,11 @@ const seconds = Number(option('--seconds', 4));
 const only = option('--only', null)?.split(',');
 const jsonOut = option('--json', null);
 // Another copy of the page (e.g. the last commit's, to compare a change side by side): served
-// by a second server, measured as demo-other.
+// by a second server (--other-cli, by default the same program), measured as demo-other.
 const otherWeb = option('--other-web', null);
+// The configuration demo-other repeats (--other-of NAME, default demo): NAME-other.
+const otherOf = option('--other-of', 'demo');
+const otherCli = option('--other-cli', cli);
 const { chromium } = await import('playwright-core');
 
 // The flags of web/tests/run.mjs.
@@ -223,19 +227,12 @@ function baselinePage({ page, antialias = false, full = false, sync = false, dpr
 // ------------------------------------------------------------------------------------------
 // The server and the measurement.
 
-function startServer(dir) {
-  const child = spawn(cli, ['serve', '--port', '0', '--web', dir, '--exit-with-parent'],
+function startServer(dir, program = cli) {
+  const child = spawn(program, ['serve', '--port', '0', '--web', dir, '--exit-with-parent'],
     { stdio: ['ignore', 'pipe', 'inherit'] });
   process.on('exit', () => child.kill('SIGKILL'));
-  return new Promise((resolve, reject) => {
-    let out = '';
-    child.stdout.on('data', (d) => {
-      out += d;
-      const m = /http:\/\/\S+/.exec(out);
-      if (m) resolve({ child, url: m[0] });
-    });
-    child.on('exit', (code) => reject(new Error(`${cli} serve exited with ${code}`)));
-  });
+  return servedUrl(child, (code) => `${program} serve exited with ${code}`)
+    .then((url) => ({ child, url }));
 }
 
 // utime + stime of a process, in seconds (clock ticks of 1/100 s on Linux).
@@ -316,6 +313,7 @@ async function measure(config, { url, child }) {
     await sleep(2000);
     const counters = () => page.evaluate(() => (window.__odestudy
       ? { raf: window.__odestudy.animationFrames, drawn: window.__odestudy.shown,
+        received: window.__odestudy.received, t: window.__odestudy.frame.t,
         fps: window.__odestudy.frame.fps, status: window.__odestudy.frame.status }
       : { raf: window.__probe.raf, drawn: window.__probe.drawn }));
 
@@ -383,6 +381,12 @@ async function measure(config, { url, child }) {
       chromium: (b.cpu.chromium - a.cpu.chromium) / dt,
     };
     if (config.page === 'demo') {
+      // Engine frames the page received per second: it can draw at most min(raf, received).
+      result.received = (b.c.received - a.c.received) / dt;
+      // In real time the server's CPU follows the simulated time it keeps up with (a starved
+      // server falls into slow motion and steps less): its CPU per simulated second compares.
+      result.sim_per_second = (b.c.t - a.c.t) / dt;
+      result.server_per_sim_second = result.server / result.sim_per_second;
       result.server_fps = b.c.fps;
       result.status = b.c.status;
     }
@@ -406,11 +410,13 @@ const median = (v) => {
 
 const runs = Object.fromEntries(configs.map((c) => [c.name, []]));
 const server = await startServer(web);
-const other = otherWeb ? await startServer(otherWeb) : null;
+const other = otherWeb ? await startServer(otherWeb, otherCli) : null;
 if (other) {
-  const at = configs.findIndex((c) => c.name === 'demo');
-  configs.splice(at + 1, 0, { name: 'demo-other', page: 'demo', other: true });
-  runs['demo-other'] = [];
+  const at = configs.findIndex((c) => c.name === otherOf);
+  if (at < 0) throw new Error(`--other-of: '${otherOf}' is not among the configurations measured`);
+  const name = `${otherOf}-other`;
+  configs.splice(at + 1, 0, { ...configs[at], name, other: true });
+  runs[name] = [];
 }
 const loads = [];
 for (let r = 0; r < rounds; ++r) {
@@ -423,19 +429,26 @@ for (let r = 0; r < rounds; ++r) {
   loads.push(os.loadavg()[0]);
 }
 const f = (x, d = 1) => (x === null ? '-' : x.toFixed(d));
-const table = ['| configuration | rAF/s | drawn/s | submitted/s | displayed/s | GPU process CPU | ' +
-  'renderer CPU | all Chromium CPU | server CPU |',
-  '| --- | --- | --- | --- | --- | --- | --- | --- | --- |'];
+const table = ['| configuration | rAF/s | received/s | drawn/s | drawn/rAF | submitted/s | ' +
+  'displayed/s | GPU process CPU | renderer CPU | all Chromium CPU | server CPU | ' +
+  'server CPU per simulated s |',
+  '| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |'];
 const summary = {};
 for (const c of configs) {
   const m = (k) => median(runs[c.name].map((x) => x[k]));
-  summary[c.name] = { raf: m('raf'), drawn: m('drawn'), submitted: m('submitted'),
+  // The share of animation frames that drew a new engine frame, per round, then the median.
+  const share = median(runs[c.name].map((x) => (x.raf ? x.drawn / x.raf : null)));
+  summary[c.name] = { raf: m('raf'), received: m('received'), drawn: m('drawn'),
+    drawn_per_raf: share, server_per_sim_second: m('server_per_sim_second'),
+    submitted: m('submitted'),
     displayed: m('displayed'), gpu: m('gpu'), server: m('server'),
     renderer: m('renderer'), chromium: m('chromium'), runs: runs[c.name] };
-  table.push(`| ${c.name} | ${f(m('raf'))} | ${f(m('drawn'))} | ${f(m('submitted'))} | ` +
+  table.push(`| ${c.name} | ${f(m('raf'))} | ${f(m('received'))} | ${f(m('drawn'))} | ` +
+    `${f(share, 2)} | ` +
+    `${f(m('submitted'))} | ` +
     `${f(m('displayed'))} | ` +
     `${f(m('gpu'), 2)} | ${f(m('renderer'), 2)} | ${f(m('chromium'), 2)} | ` +
-    `${f(m('server'), 2)} |`);
+    `${f(m('server'), 2)} | ${f(m('server_per_sim_second'), 2)} |`);
 }
 console.log(table.join('\n'));
 console.log(`medians over ${rounds} rounds of ${seconds} s; load average (1 min) after each ` +

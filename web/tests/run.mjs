@@ -28,6 +28,7 @@ import fs from 'node:fs';
 import os from 'node:os';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
+import { servedUrl } from './served_url.mjs';
 
 const here = path.dirname(fileURLToPath(import.meta.url));
 const web = path.resolve(here, '..');
@@ -96,17 +97,8 @@ async function startServer() {
   cleanups.push(() => child.kill('SIGKILL'));
   let stderr = '';
   child.stderr.on('data', (d) => { stderr += d; });
-  const url = await new Promise((resolve, reject) => {
-    let out = '';
-    child.stdout.on('data', (d) => {
-      out += d;
-      const m = /http:\/\/\S+/.exec(out);
-      if (m) resolve(m[0]);
-    });
-    child.on('error', reject);
-    child.on('exit', (code) => reject(new Error(
-      `${cli} serve exited with code ${code} before printing its URL: ${stderr.trim()}`)));
-  });
+  const url = await servedUrl(child,
+    (code) => `${cli} serve exited with code ${code} before printing its URL: ${stderr.trim()}`);
   return { child, url, stderr: () => stderr };
 }
 
