@@ -429,22 +429,26 @@ for (let r = 0; r < rounds; ++r) {
   loads.push(os.loadavg()[0]);
 }
 const f = (x, d = 1) => (x === null ? '-' : x.toFixed(d));
-const table = ['| configuration | rAF/s | received/s | drawn/s | drawn/rAF | submitted/s | ' +
+const table = ['| configuration | rAF/s | received/s | drawn/s | drawn/rAF | ' +
+  'drawn/min(rAF, received) | submitted/s | ' +
   'displayed/s | GPU process CPU | renderer CPU | all Chromium CPU | server CPU | ' +
   'server CPU per simulated s |',
-  '| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |'];
+  '| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |'];
 const summary = {};
 for (const c of configs) {
   const m = (k) => median(runs[c.name].map((x) => x[k]));
   // The share of animation frames that drew a new engine frame, per round, then the median.
   const share = median(runs[c.name].map((x) => (x.raf ? x.drawn / x.raf : null)));
+  // Of the frames the page could draw, min(rAF, received), those it drew (demo pages).
+  const possible = median(runs[c.name].map((x) => (x.received
+    ? x.drawn / Math.min(x.raf, x.received) : null)));
   summary[c.name] = { raf: m('raf'), received: m('received'), drawn: m('drawn'),
-    drawn_per_raf: share, server_per_sim_second: m('server_per_sim_second'),
+    drawn_per_raf: share, drawn_per_possible: possible, server_per_sim_second: m('server_per_sim_second'),
     submitted: m('submitted'),
     displayed: m('displayed'), gpu: m('gpu'), server: m('server'),
     renderer: m('renderer'), chromium: m('chromium'), runs: runs[c.name] };
   table.push(`| ${c.name} | ${f(m('raf'))} | ${f(m('received'))} | ${f(m('drawn'))} | ` +
-    `${f(share, 2)} | ` +
+    `${f(share, 2)} | ${f(possible, 2)} | ` +
     `${f(m('submitted'))} | ` +
     `${f(m('displayed'))} | ` +
     `${f(m('gpu'), 2)} | ${f(m('renderer'), 2)} | ${f(m('chromium'), 2)} | ` +
