@@ -65,6 +65,7 @@ long SteppedRun::advance(long steps, const Observer& observe) {
     StepStats s;
     const StepStatus status = integrator_.step(p_, t, h_, y_, s);
     r.totals.newton_iterations += s.newton_iterations;
+    r.totals.line_search_backtracks += s.line_search_backtracks;
     r.totals.linear_iterations += s.linear_iterations;
     r.totals.linear_solves += s.linear_solves;
     r.totals.factorizations += s.factorizations;

@@ -303,6 +303,7 @@ int run(const RunFlags& f) {
       {"rhs_evals", r.evals.rhs},
       {"jacobian_evals", r.evals.jacobian},
       {"newton_iterations", r.totals.newton_iterations},
+      {"line_search_backtracks", r.totals.line_search_backtracks},
       {"linear_solves", r.totals.linear_solves},
       {"linear_iterations", r.totals.linear_iterations},
       {"factorizations", r.totals.factorizations},
@@ -359,6 +360,8 @@ int run(const RunFlags& f) {
   if (r.evals.jacobian) fmt::print("  jacobians         {}\n", r.evals.jacobian);
   if (r.totals.newton_iterations)
     fmt::print("  newton iterations {}\n", r.totals.newton_iterations);
+  if (r.totals.line_search_backtracks)
+    fmt::print("  line search       {} backtracks\n", r.totals.line_search_backtracks);
   if (r.totals.linear_iterations)
     fmt::print("  linear iterations {}\n", r.totals.linear_iterations);
   if (r.totals.factorizations) fmt::print("  factorizations    {}\n", r.totals.factorizations);

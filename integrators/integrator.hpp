@@ -34,6 +34,8 @@ std::string_view status_name(StepStatus s);
 // What the step did beyond right-hand-side evaluations (those are counted by the problem).
 struct StepStats {
   long newton_iterations = 0;
+  // Newton trial steps the line search rejected (integrators/stage_newton.hpp)
+  long line_search_backtracks = 0;
   long linear_iterations = 0;  // iterative linear-solver iterations (CG, GMRES)
   long linear_solves = 0;      // direct or iterative solves
   long factorizations = 0;     // numeric sparse (incomplete) Cholesky factorizations

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 #include <Eigen/UmfPackSupport>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -17,7 +18,10 @@ std::vector<ParameterSpec> StageNewton::options() {
           ParameterSpec::choice("newton_system", {"auto", "full"}, 0,
                                 "auto: the velocity block (M - theta h D - theta^2 h^2 K) dv = "
                                 "-M g_v - theta h K g_x on mechanical problems with K and D; "
-                                "full: always the 2n system (I - theta h J) dz = -G")};
+                                "full: always the 2n system (I - theta h J) dz = -G"),
+          ParameterSpec::choice("newton_line_search", {"armijo", "none"}, 0,
+                                "armijo: backtrack until |S G|^2 decreases sufficiently; "
+                                "none: plain Newton, every full step taken")};
 }
 
 struct StageNewton::SparseLuOfBlock {
@@ -31,10 +35,11 @@ StageNewton::StageNewton(const Parameters& o)
       max_iterations_(o.integer("newton_max")),
       finite_differences_(o.choice("jacobian") == "finite-difference"),
       full_system_(o.choice("newton_system") == "full"),
+      line_search_(o.choice("newton_line_search") == "armijo"),
       block_lu_(std::make_unique<SparseLuOfBlock>()) {}
 
 void StageNewton::init(const Problem& p, Eigen::Index n) {
-  for (Vec* v : {&u_, &fu_, &g_, &dz_, &fd_u_, &fd_f_}) v->resize(n);
+  for (Vec* v : {&u_, &fu_, &g_, &dz_, &fd_u_, &fd_f_, &trial_}) v->resize(n);
   identity_.resize(n, n);
   identity_.setIdentity();
   if (finite_differences_ || !p.has_jacobian()) fd_dense_.resize(n, n);
@@ -42,9 +47,9 @@ void StageNewton::init(const Problem& p, Eigen::Index n) {
   // MechanicalProblem is (a mechanical view with its own split, like the rotating field's,
   // takes the full system), and the exact K and D.
   const MechanicalSystem* m = p.mechanical();
-  velocity_block_ = !full_system_ && !finite_differences_ && m != nullptr &&
-                    dynamic_cast<const MechanicalProblem*>(&p) != nullptr &&
-                    m->has_force_jacobians() && 2 * m->dofs() == n;
+  split_ =
+      m != nullptr && dynamic_cast<const MechanicalProblem*>(&p) != nullptr && 2 * m->dofs() == n;
+  velocity_block_ = split_ && !full_system_ && !finite_differences_ && m->has_force_jacobians();
   const Eigen::Index unknowns = velocity_block_ ? m->dofs() : n;
   if (velocity_block_) {
     const Vec& w = m->inverse_mass();
@@ -159,14 +164,25 @@ StepStatus StageNewton::solve_velocity_block(const MechanicalSystem& m, double t
   return StepStatus::ok;
 }
 
+double StageNewton::residual(const Problem& p, double ts, double h, double theta, const Vec& y,
+                             const Vec& z) {
+  u_ = y + theta * (z - y);  // stage value u = y + theta (z - y)
+  p.rhs(ts, u_, fu_);
+  g_ = z - y - h * fu_;  // G(z) = z - y - h f(ts, u)
+  if (!split_) return g_.squaredNorm();
+  const Eigen::Index n = g_.size() / 2;
+  const double theta_h = theta * h;
+  return g_.head(n).squaredNorm() / (theta_h * theta_h) + g_.tail(n).squaredNorm();
+}
+
 StepStatus StageNewton::solve(const Problem& p, double t, double h, double theta, const Vec& y,
                               Vec& z, StepStats& stats) {
+  constexpr double kArmijo = 1e-4;    // c: the decrease demanded, a fraction of the linear one
+  constexpr double kAlphaMin = 1e-8;  // below this the line search has stalled
   const double ts = t + theta * h;
-  z = y;  // predictor: the old state
+  z = y;                                         // predictor: the old state
+  double phi = residual(p, ts, h, theta, y, z);  // |S G(z)|^2 (twice the merit)
   for (long it = 1; it <= max_iterations_; ++it) {
-    u_ = y + theta * (z - y);  // stage value u = y + theta (z - y)
-    p.rhs(ts, u_, fu_);
-    g_ = z - y - h * fu_;  // G(z) = z - y - h f(ts, u)
     StepStatus solved = StepStatus::ok;
     if (velocity_block_) {
       solved = solve_velocity_block(*p.mechanical(), ts, theta * h, it, stats);
@@ -175,7 +191,6 @@ StepStatus StageNewton::solve(const Problem& p, double t, double h, double theta
       solved = solve_full(theta, h, it, stats);
     }
     if (solved != StepStatus::ok) return solved;
-    z += dz_;
     ++stats.newton_iterations;
     const double step = dz_.lpNorm<Eigen::Infinity>();
     stats.last_residual = step;
@@ -183,11 +198,42 @@ StepStatus StageNewton::solve(const Problem& p, double t, double h, double theta
       stats.message = fmt::format("Newton iteration {} produced a non-finite update", it);
       return StepStatus::nonlinear_solve_failed;
     }
-    if (step <= tol_ * (1.0 + z.lpNorm<Eigen::Infinity>())) return StepStatus::ok;
+    trial_ = z + dz_;
+    if (step <= tol_ * (1.0 + trial_.lpNorm<Eigen::Infinity>())) {
+      z = trial_;
+      return StepStatus::ok;
+    }
+    // Backtracking from the full step until phi decreases sufficiently.
+    double alpha = 1.0;
+    while (line_search_) {
+      const double phi_trial = residual(p, ts, h, theta, y, trial_);
+      if (phi_trial <= (1.0 - 2.0 * kArmijo * alpha) * phi) {  // false for NaN
+        phi = phi_trial;
+        break;
+      }
+      ++stats.line_search_backtracks;
+      // The minimizer of the quadratic q(a) with q(0) = phi, q'(0) = -2 phi, q(alpha) =
+      // phi_trial, in [alpha / 10, alpha / 2]; a non-finite trial takes the smallest cut.
+      const double curvature = phi_trial - phi + 2.0 * phi * alpha;
+      const double minimizer = std::isfinite(phi_trial) ? phi * alpha * alpha / curvature : 0.0;
+      alpha = std::clamp(minimizer, 0.1 * alpha, 0.5 * alpha);
+      if (alpha < kAlphaMin) {
+        residual(p, ts, h, theta, y, z);  // g_ at z again, for the message
+        stats.message = fmt::format(
+            "Newton iteration {}: the line search stalled (step length below {:g}): |G(z)|_inf "
+            "= {:.3e}, |dz|_inf = {:.3e} exceeds newton_tol (1 + |z|_inf) = {:.3e}",
+            it, kAlphaMin, g_.lpNorm<Eigen::Infinity>(), step,
+            tol_ * (1.0 + z.lpNorm<Eigen::Infinity>()));
+        return StepStatus::nonlinear_solve_failed;
+      }
+      trial_ = z + alpha * dz_;
+    }
+    if (!line_search_) phi = residual(p, ts, h, theta, y, trial_);
+    z = trial_;
   }
   stats.message = fmt::format(
       "Newton did not converge in {} iterations: the last update |dz|_inf = {:.3e} exceeds "
-      "newton_tol (1 + |z|_inf) = {:.3e}; the residual |G(z)|_inf before it was {:.3e}",
+      "newton_tol (1 + |z|_inf) = {:.3e}; the residual there |G(z)|_inf = {:.3e}",
       max_iterations_, stats.last_residual, tol_ * (1.0 + z.lpNorm<Eigen::Infinity>()),
       g_.lpNorm<Eigen::Infinity>());
   return StepStatus::nonlinear_solve_failed;

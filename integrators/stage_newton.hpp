@@ -7,7 +7,29 @@
 // Newton: quadratic convergence), J analytic where the problem has one and forward
 // differences otherwise, and an LU factorization: dense (partial pivoting) up to 64 unknowns,
 // else sparse (Eigen::SparseLU) with its symbolic analysis done once per sparsity pattern.
-// Converged when |dz|_inf <= tol (1 + |z|_inf).
+// Converged when |dz|_inf <= tol (1 + |z|_inf), dz the full Newton step.
+//
+// Globalization: a backtracking line search (Armijo) on the merit function
+//
+//   phi(z) = 1/2 |S G(z)|_2^2,   S = diag(I / (theta h), I) on y = [x; v], else S = I,
+//
+// which puts both halves of G in velocity units (g_x is the position the step misses, about
+// theta h times a velocity: dx = -g_x + theta h dv below). For the Newton step dz,
+// grad phi . dz = -(S G)^T S dG/dz (dG/dz)^-1 G = -2 phi for any fixed S, so dz descends phi
+// wherever dG/dz is regular, and z + alpha dz is accepted at the first alpha = 1, alpha_2,
+// ... with phi(z + alpha dz) <= (1 - 2 c alpha) phi(z), c = 1e-4; alpha_{j+1} minimizes the
+// quadratic through phi(0), phi'(0) = -2 phi(0) and phi(alpha_j), kept in
+// [alpha_j / 10, alpha_j / 2] (J. E. Dennis, R. B. Schnabel, "Numerical Methods for
+// Unconstrained Optimization and Nonlinear Equations", SIAM 1996, sec. 6.3; C. T. Kelley,
+// "Solving Nonlinear Equations with Newton's Method", SIAM 2003, sec. 1.11). ||G||^2 and not an
+// incremental potential: the dampers' position terms make dG/dz unsymmetric, so G is no
+// gradient. A step that passes the stopping test is taken whole without the line search, and
+// where the full steps pass Armijo the iterates are those of plain Newton bit for bit (the
+// trial's residual is the next iteration's, so no extra right-hand sides); the solution is
+// the same root to the same test. The step fails when alpha falls below 1e-8 (the line search
+// stalled: a local minimum of phi or round-off) or after newton_max iterations. Predictor:
+// z = y, whose first Newton step is the linearized step baraff-witkin takes.
+// newton_line_search=none takes every full step (plain Newton, for comparison).
 //
 // Mechanical problems (y = [x; v], f = [v; M^-1 f(t, x, v)], M diagonal) solve the same
 // Newton system through its velocity block (option newton_system=auto; full: the 2n system
@@ -57,6 +79,8 @@ class StageNewton {
 
  private:
   void jacobian(const Problem& p, double t, const Vec& u);  // J_ = df/dy(t, u)
+  // u_, fu_, g_ at the iterate z; returns |S G(z)|_2^2.
+  double residual(const Problem& p, double ts, double h, double theta, const Vec& y, const Vec& z);
   // dz_ = -(dG/dz)^-1 g_ by the 2n system (dense or sparse LU) or the velocity block.
   [[nodiscard]] StepStatus solve_full(double theta, double h, long it, StepStats& stats);
   [[nodiscard]] StepStatus solve_velocity_block(const MechanicalSystem& m, double ts,
@@ -68,6 +92,7 @@ class StageNewton {
   long max_iterations_;
   bool finite_differences_;
   bool full_system_;  // newton_system=full
+  bool line_search_;  // newton_line_search=armijo
   SpMat J_, A_, identity_;
   Eigen::SparseLU<SpMat> lu_;
   static constexpr Eigen::Index kDenseLimit = 64;  // dense LU up to this many unknowns
@@ -77,6 +102,8 @@ class StageNewton {
   bool analyzed_ = false;
   Eigen::Index pattern_nnz_ = -1;
   Vec u_, fu_, g_, dz_, fd_u_, fd_f_;
+  Vec trial_;           // z + alpha dz
+  bool split_ = false;  // y = [x; v]: S scales the position half of G by 1 / (theta h)
   Eigen::MatrixXd fd_dense_;
   // The velocity block (mechanical problems): K, D at u, the matrix M - theta h D -
   // theta^2 h^2 K and its right-hand side; n dofs.

@@ -291,7 +291,7 @@ TEST(Faults, NewtonThatDoesNotConvergeIsANewtonFailure) {
                   "iterations: the last update |dz|_inf = ");
   const double update = number_after(message, "|dz|_inf = ");
   const double bound = number_after(message, "newton_tol (1 + |z|_inf) = ");
-  const double residual = number_after(message, "|G(z)|_inf before it was ");
+  const double residual = number_after(message, "|G(z)|_inf = ");
   EXPECT_GT(update, bound) << message;
   EXPECT_GT(bound, 1e-10) << message;  // newton_tol = 1e-10 times 1 + |z| >= 1
   EXPECT_GT(residual, 0.0) << message;
