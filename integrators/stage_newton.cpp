@@ -19,9 +19,13 @@ std::vector<ParameterSpec> StageNewton::options() {
                                 "auto: the velocity block (M - theta h D - theta^2 h^2 K) dv = "
                                 "-M g_v - theta h K g_x on mechanical problems with K and D; "
                                 "full: always the 2n system (I - theta h J) dz = -G"),
-          ParameterSpec::choice("newton_line_search", {"armijo", "none"}, 0,
+          ParameterSpec::choice("newton_line_search", {"armijo", "none"}, 1,
                                 "armijo: backtrack until |S G|^2 decreases sufficiently; "
-                                "none: plain Newton, every full step taken")};
+                                "none: plain Newton, every full step taken"),
+          ParameterSpec::choice("newton_predictor", {"old-state", "extrapolate"}, 0,
+                                "the first iterate: old-state z = y_k (its first Newton step is "
+                                "the linearized step); extrapolate z = y_k + (h / h_{k-1}) "
+                                "(y_k - y_{k-1}) after the first step")};
 }
 
 struct StageNewton::SparseLuOfBlock {
@@ -180,7 +184,7 @@ StepStatus StageNewton::solve(const Problem& p, double t, double h, double theta
   constexpr double kArmijo = 1e-4;    // c: the decrease demanded, a fraction of the linear one
   constexpr double kAlphaMin = 1e-8;  // below this the line search has stalled
   const double ts = t + theta * h;
-  z = y;                                         // predictor: the old state
+  // z holds the predictor on entry (ThetaMethod::step)
   double phi = residual(p, ts, h, theta, y, z);  // |S G(z)|^2 (twice the merit)
   for (long it = 1; it <= max_iterations_; ++it) {
     StepStatus solved = StepStatus::ok;
@@ -239,14 +243,32 @@ StepStatus StageNewton::solve(const Problem& p, double t, double h, double theta
   return StepStatus::nonlinear_solve_failed;
 }
 
+ThetaMethod::ThetaMethod(const MethodInfo& info, double theta, const Parameters& options)
+    : info_(info),
+      theta_(theta),
+      newton_(options),
+      extrapolate_(options.choice("newton_predictor") == "extrapolate") {}
+
 void ThetaMethod::init(const Problem& p, double /*t0*/, const Vec& y0) {
   newton_.init(p, y0.size());
   z_.resize(y0.size());
+  y_previous_.resize(y0.size());
+  h_previous_ = 0.0;  // no step taken yet
 }
 
 StepStatus ThetaMethod::step(const Problem& p, double t, double h, Vec& y, StepStats& stats) {
+  // Linear extrapolation through the last two states, else the old state.
+  if (extrapolate_ && h_previous_ > 0.0) {
+    z_ = y + (h / h_previous_) * (y - y_previous_);
+  } else {
+    z_ = y;
+  }
   const StepStatus s = newton_.solve(p, t, h, theta_, y, z_, stats);
-  if (s == StepStatus::ok) y = z_;
+  if (s == StepStatus::ok) {
+    y_previous_ = y;
+    h_previous_ = h;
+    y = z_;
+  }
   return s;
 }
 

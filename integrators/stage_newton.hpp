@@ -27,9 +27,26 @@
 // where the full steps pass Armijo the iterates are those of plain Newton bit for bit (the
 // trial's residual is the next iteration's, so no extra right-hand sides); the solution is
 // the same root to the same test. The step fails when alpha falls below 1e-8 (the line search
-// stalled: a local minimum of phi or round-off) or after newton_max iterations. Predictor:
-// z = y, whose first Newton step is the linearized step baraff-witkin takes.
-// newton_line_search=none takes every full step (plain Newton, for comparison).
+// stalled: a local minimum of phi or round-off) or after newton_max iterations.
+// newton_line_search=none (the default) takes every full step: plain Newton. Measured, the
+// line search does not pay on the cloth: on a stiff n = 6 cloth at h = 0.05 to 0.2 it fails
+// in 20 iterations where plain Newton converges in 8 to 13 (the iterates' |G| is not
+// monotone on the way to the root, and the monotone merit forbids the steps that get there),
+// on the n = 32 cloth at h = 1/60 it carries implicit-midpoint from step 12 to step 29 (with
+// newton_max=100) and implicit-euler nowhere (26 either way); README, "Newton systems".
+//
+// Predictor (newton_predictor): old-state z = y, whose first Newton step is the linearized
+// step baraff-witkin takes; extrapolate z = y_k + (h / h_{k-1}) (y_k - y_{k-1}) through the
+// last two accepted states (the first step takes z = y), O(h^2) from a smooth solution's root
+// instead of O(h). Measured on the n = 32 cloth at h = 1/60 (steps 2 to 24) it cuts
+// implicit-euler's Newton iterations a step from 10.3 to 6.7 and raises implicit-midpoint's
+// from 11.8 to 13.7 (its stiff modes are not damped, so the last increment is a poor guess
+// of the next), hence not the default (README, "Newton systems"). Neither globalization nor
+// predictor cures the failure there: the damped iteration stalls at a local minimum of phi that is
+// no root, where dG/dz is nearly singular (the compressed springs make M - theta^2 h^2 K
+// indefinite, and the iterates cross where it is singular); a merit function without such minima
+// (the incremental potential, with the compressive terms of the Hessian clamped) is what is
+// missing.
 //
 // Mechanical problems (y = [x; v], f = [v; M^-1 f(t, x, v)], M diagonal) solve the same
 // Newton system through its velocity block (option newton_system=auto; full: the 2n system
@@ -74,6 +91,7 @@ class StageNewton {
   StageNewton& operator=(const StageNewton&) = delete;
 
   void init(const Problem& p, Eigen::Index n);
+  // z: the predictor on entry, the solution on success.
   [[nodiscard]] StepStatus solve(const Problem& p, double t, double h, double theta, const Vec& y,
                                  Vec& z, StepStats& stats);
 
@@ -118,8 +136,7 @@ class StageNewton {
 // A one-stage implicit method y_{k+1} = z with G(z) = 0 for a fixed theta.
 class ThetaMethod final : public Integrator {
  public:
-  ThetaMethod(const MethodInfo& info, double theta, const Parameters& options)
-      : info_(info), theta_(theta), newton_(options) {}
+  ThetaMethod(const MethodInfo& info, double theta, const Parameters& options);
   const MethodInfo& info() const override { return info_; }
   void init(const Problem& p, double t0, const Vec& y0) override;
   StepStatus step(const Problem& p, double t, double h, Vec& y, StepStats& stats) override;
@@ -128,7 +145,9 @@ class ThetaMethod final : public Integrator {
   const MethodInfo& info_;
   double theta_;
   StageNewton newton_;
-  Vec z_;
+  bool extrapolate_;  // newton_predictor=extrapolate
+  Vec z_, y_previous_;
+  double h_previous_ = 0.0;
 };
 
 }  // namespace odestudy

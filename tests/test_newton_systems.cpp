@@ -8,37 +8,19 @@
 // The iterates themselves differ by round-off only, so the counts agree exactly.
 #include <gtest/gtest.h>
 
+#include "newton_runs.hpp"
 #include "odestudy/integrators/registry.hpp"
 #include "odestudy/problems/registry.hpp"
 
 namespace odestudy {
 namespace {
 
-struct NewtonRun {
-  std::vector<Vec> states;  // after each step
-  std::vector<long> iterations;
-  long linear_solves = 0;
-};
-
 NewtonRun run_steps(const Problem& p, const std::string& method, const std::string& system,
                     double h, long steps, double tol) {
   Parameters options(find_integrator(method)->options);
   options.set("newton_system", system);
   options.set_value("newton_tol", tol);
-  auto m = make_integrator(method, options);
-  Vec y = p.initial_state();
-  m->init(p, 0.0, y);
-  NewtonRun r;
-  for (long k = 0; k < steps; ++k) {
-    StepStats stats;
-    const StepStatus s = m->step(p, h * static_cast<double>(k), h, y, stats);
-    EXPECT_EQ(s, StepStatus::ok) << method << " " << system << ": " << stats.message;
-    if (s != StepStatus::ok) break;
-    r.states.push_back(y);
-    r.iterations.push_back(stats.newton_iterations);
-    r.linear_solves += stats.linear_solves;
-  }
-  return r;
+  return run_newton_steps(p, method, options, h, steps);
 }
 
 void expect_same_steps(const Problem& p, double h, long steps) {
