@@ -33,7 +33,8 @@
 // in 20 iterations where plain Newton converges in 8 to 13 (the iterates' |G| is not
 // monotone on the way to the root, and the monotone merit forbids the steps that get there),
 // on the n = 32 cloth at h = 1/60 it carries implicit-midpoint from step 12 to step 29 (with
-// newton_max=100) and implicit-euler nowhere (26 either way); README, "Newton systems".
+// newton_max=100) and implicit-euler not past plain Newton's step 26 (25 at newton_max=20);
+// README, "Newton systems".
 //
 // Predictor (newton_predictor): old-state z = y, whose first Newton step is the linearized
 // step baraff-witkin takes; extrapolate z = y_k + (h / h_{k-1}) (y_k - y_{k-1}) through the
