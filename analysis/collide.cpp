@@ -34,11 +34,15 @@ Setup setup(const std::string& scene, const std::string& method, bool quick,
     s.sets.push_back("speed=2");
     s.t_end = 0.04;
   } else if (scene == "slab") {
-    // Thin against the impact (the naive response's points pass the midplane at 5 m/s), and
-    // three mesh cells thick: a sphere edge from a penetrating to a free point then crosses the
-    // face it entered by, not both (a slab one edge thick is crossed whole, and both responses
-    // tunnel; README, "odestudy collide").
-    s.sets.push_back("speed=5");
+    // Three mesh cells thick: a sphere edge from a penetrating to a free point then crosses the
+    // face it entered by, not both (a slab one or two edges thick is crossed whole, and both
+    // responses tunnel). Hit fast enough that the naive response's points pass the midplane
+    // within the contact and are pushed on through, slow enough that the penalty stops the
+    // consistent one: 8 m/s x spacing / 3 cm. At a relative depth delta = d / (t/2) the
+    // penalty's pressure k d / spacing^2 = 1.5 E delta does not depend on the spacing, the area
+    // in contact ~ 2 pi R d does, so its work up to delta grows as spacing^2 and the speed that
+    // reaches delta as the spacing (the sweep, README "odestudy collide").
+    s.sets.push_back(fmt::format("speed={}", quick ? 8.0 : 8.0 * 2.0 / 3.0));
     s.sets.push_back(fmt::format("thickness={}", 3 * spacing));
     s.t_end = 0.04;
   } else if (scene == "press") {
@@ -177,6 +181,23 @@ long tunnelled_points(const SoftBodies& s, const Midsurface& mid, const Vec& y) 
     if (z && p.z() < *z && !inside[v]) ++through;
   }
   return through;
+}
+
+// The deepest a sphere vertex in contact with the slab lies below the slab's deformed top at
+// state y (its column's midsurface plus half the thickness), none without such a contact. Past
+// half the thickness the vertex has crossed the midsurface, where the naive closest surface
+// point switches to the far face.
+std::optional<double> depth_below_top(const SoftBodies& s, const Midsurface& mid, const Vec& y) {
+  std::optional<double> deepest;
+  for (const ContactForce& c : s.contact().contacts_at(y.head(s.dofs())).contacts()) {
+    if (c.body_p != 0 || c.body_q != 1) continue;
+    const Vec3 p = y.segment<3>(3 * s.contact().particle(0, c.vertex));
+    const auto z_mid = mid.at(y, p.x(), p.y());
+    if (!z_mid) continue;
+    const double below = *z_mid + 0.5 * s.facts().thickness - p.z();
+    if (!deepest || below > *deepest) deepest = below;
+  }
+  return deepest;
 }
 
 }  // namespace
@@ -333,17 +354,11 @@ CollideCut collide_cut(bool quick, const std::vector<std::string>& sets, const s
   cut.depth_below_top = -HUGE_VAL;
   Vec deepest;
   const auto look = [&](long k, const Vec& y) {
-    for (const ContactForce& c : s.contact().contacts_at(y.head(dofs)).contacts()) {
-      if (c.body_p != 0 || c.body_q != 1) continue;
-      const Vec3 p = y.segment<3>(3 * s.contact().particle(0, c.vertex));
-      const auto z_mid = mid.at(y, p.x(), p.y());
-      if (!z_mid) continue;
-      const double below = *z_mid + 0.5 * f.thickness - p.z();
-      if (below > cut.depth_below_top) {
-        cut.depth_below_top = below;
-        cut.step = k;
-        deepest = y;
-      }
+    const auto below = depth_below_top(s, mid, y);
+    if (below && *below > cut.depth_below_top) {
+      cut.depth_below_top = *below;
+      cut.step = k;
+      deepest = y;
     }
   };
   ran.run([&](long k, double, const Vec& y) { look(k, y); });  // k = 0: the initial state
@@ -416,6 +431,10 @@ long collide_tunnelled_points(const SoftBodies& slab_scene, const Vec& y) {
   return tunnelled_points(slab_scene, Midsurface(slab_scene), y);
 }
 
+std::optional<double> collide_depth_below_top(const SoftBodies& slab_scene, const Vec& y) {
+  return depth_below_top(slab_scene, Midsurface(slab_scene), y);
+}
+
 std::vector<std::string> collide_scenes() {
   return {"pair", "slab", "press", "self"};
 }
@@ -449,6 +468,7 @@ CollideRow collide_run(const std::string& scene, const std::string& method, bool
   // this one (0: not in contact).
   std::vector<int> last_sign(nv, 0), sign(nv, 0);
   long flips = 0;
+  double deepest = 0.0;  // below the slab's deformed top, over the run
   Vec f_prev;
   double jump = 0.0, f_max = 0.0;
   const RunResult r = prepared.run([&](long, double, const Vec& y) {
@@ -457,6 +477,7 @@ CollideRow collide_run(const std::string& scene, const std::string& method, bool
     if (f_prev.size() > 0) jump = std::max(jump, (f - f_prev).norm());
     f_prev = f;
     if (!slab) return;
+    deepest = std::max(deepest, depth_below_top(*s, *mid, y).value_or(0.0));
     std::fill(sign.begin(), sign.end(), 0);
     for (const ContactForce& c : s->contact().contacts_at(y.head(s->dofs())).contacts())
       if (c.body_p == 0 && c.body_q == 1 && c.resolved && c.direction.z() != 0.0)
@@ -471,6 +492,7 @@ CollideRow collide_run(const std::string& scene, const std::string& method, bool
   if (slab) {
     row.direction_flips = flips;
     row.tunnelled_points = tunnelled_points(*s, *mid, r.y_final);
+    row.deepest_over_half_thickness = deepest / (0.5 * s->facts().thickness);
   }
   return row;
 }

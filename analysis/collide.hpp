@@ -13,6 +13,10 @@
 //                      deformed midsurface (the mean height of the slab's column of vertices
 //                      nearest to them) and not inside the slab (a vertex in its lower half
 //                      has not passed through it)
+//   deepest_over_half_thickness  slab: the deepest a sphere vertex in contact lies below the
+//                      slab's deformed top (its column's midsurface + t / 2) over the run, over
+//                      t / 2: above 1 the vertex has crossed the midsurface, where the naive
+//                      closest surface point is on the far face (the notes' tunnelling case)
 //   force_jump         max_k |F_(k+1) - F_k| / max_k |F_k|, F the contact forces on all
 //                      particles after step k (Euclidean norms): a continuous force gives
 //                      O(h), a discontinuous one a jump that does not shrink with h
@@ -51,6 +55,7 @@ struct CollideRow {
   std::optional<double> depth_error;
   std::optional<long> direction_flips;
   std::optional<long> tunnelled_points;
+  std::optional<double> deepest_over_half_thickness;
   double force_jump = 0.0;
   std::vector<EnergyGain> energy_gain;
   long cvode_error_test_failures = 0;
@@ -68,11 +73,14 @@ class SoftBodies;
 // whether the two sides of the contact move apart, (v_A - v_B) . (c_A - c_B) > 0 with the
 // mass-weighted centres c and mean velocities v of the sides (side[p]: particle p's, 0 or 1;
 // the first body against the others, a single body's halves about its rest centre);
-// the slab scene's tunnelled points at y.
+// the slab scene's tunnelled points at y; its deepest contact below the slab's deformed top.
 bool collide_penetrating(const SoftBodies& s, const Vec& y);
 bool collide_separating(const SoftBodies& s, const std::vector<char>& side, const Vec& y);
 std::vector<char> collide_contact_sides(const SoftBodies& s);
 long collide_tunnelled_points(const SoftBodies& slab_scene, const Vec& y);
+// The deepest a sphere vertex in contact with the slab lies below the slab's deformed top at y
+// (deepest_over_half_thickness's numerator), none without such a contact.
+std::optional<double> collide_depth_below_top(const SoftBodies& slab_scene, const Vec& y);
 // One scene and method (naive | consistent); quick: coarser meshes and fewer step sizes; sets:
 // the scene's parameters as name=value over the study's own (any softbodies parameter but scene
 // and response; throws InvalidParameter on a bad one, before anything runs).

@@ -29,9 +29,9 @@ template <>
 struct wire::Fields<CollideRow> {
   template <class Io>
   static void apply(Io& io, CollideRow& r) {
-    io(r.scene, r.method, r.depth_error, r.direction_flips, r.tunnelled_points, r.force_jump,
-       r.energy_gain, r.cvode_error_test_failures, r.status, r.parameters, r.dt, r.t_end,
-       r.k_contact);
+    io(r.scene, r.method, r.depth_error, r.direction_flips, r.tunnelled_points,
+       r.deepest_over_half_thickness, r.force_jump, r.energy_gain, r.cvode_error_test_failures,
+       r.status, r.parameters, r.dt, r.t_end, r.k_contact);
   }
 };
 
@@ -49,6 +49,9 @@ struct CollideFlags {
   std::vector<std::string> scenes;
   std::vector<std::string> sets;
   std::string cut;  // --cut FILE: the slab's cut (analysis/collide.hpp, CollideCut) as JSON
+  // --sweep NAME=V1,V2,...: a grid of scene parameters (the product over the flags), one
+  // velocity Verlet run per point, scene and method (no energy gains, no CVODE).
+  std::vector<std::string> sweep;
   bool quick = false;
   bool json = false;
 };
@@ -72,6 +75,7 @@ nlohmann::json row_json(const CollideRow& r) {
           {"depth_error", json_number(r.depth_error)},
           {"direction_flips", optional_count(r.direction_flips)},
           {"tunnelled_points", optional_count(r.tunnelled_points)},
+          {"deepest_over_half_thickness", json_number(r.deepest_over_half_thickness)},
           {"force_jump", json_number(r.force_jump)},
           {"energy_gain_per_bounce", gains},
           {"cvode_error_test_failures", r.cvode_error_test_failures},
@@ -120,14 +124,75 @@ nlohmann::json cut_json(const CollideCut& c) {
       {"positions", c.positions}};
 }
 
+// One scene with the parameters over its own: --set's, then one point of the --sweep grid.
+struct Case {
+  std::string scene;
+  std::vector<std::string> sets;
+};
+
+// The grid's axes from --sweep NAME=V1,V2,... (in the flags' order, values as typed); throws
+// UsageError on a malformed flag, a name given twice or also by --set.
+std::vector<std::pair<std::string, std::vector<std::string>>> sweep_axes(const CollideFlags& f) {
+  std::vector<std::pair<std::string, std::vector<std::string>>> axes;
+  for (const std::string& a : f.sweep) {
+    const auto bad = [&](const std::string& why) {
+      return UsageError(
+          fmt::format("--sweep: invalid value '{}'; accepted: NAME=V1,V2,... ({})", a, why));
+    };
+    std::pair<std::string, std::string> nv;
+    try {
+      nv = split_assignment(a);
+    } catch (const InvalidParameter&) {
+      throw bad("no NAME=");
+    }
+    std::vector<std::string> values;
+    std::size_t from = 0;
+    for (;;) {
+      const std::size_t comma = nv.second.find(',', from);
+      values.push_back(nv.second.substr(from, comma - from));
+      if (values.back().empty()) throw bad("an empty value");
+      if (comma == std::string::npos) break;
+      from = comma + 1;
+    }
+    for (const auto& [name, _] : axes)
+      if (name == nv.first) throw bad(nv.first + " swept twice");
+    for (const std::string& set : f.sets)
+      if (split_assignment(set).first == nv.first) throw bad(nv.first + " also set by --set");
+    axes.emplace_back(nv.first, std::move(values));
+  }
+  return axes;
+}
+
+// Every scene's case, times every point of the grid (the last axis fastest).
+std::vector<Case> collide_cases(
+    const std::vector<std::string>& scenes, const CollideFlags& f,
+    const std::vector<std::pair<std::string, std::vector<std::string>>>& axes) {
+  std::vector<Case> cases;
+  for (const std::string& scene : scenes) {
+    std::vector<std::vector<std::string>> points = {f.sets};
+    for (const auto& [name, values] : axes) {
+      std::vector<std::vector<std::string>> next;
+      for (const auto& point : points)
+        for (const std::string& v : values) {
+          next.push_back(point);
+          next.back().push_back(name + "=" + v);
+        }
+      points = std::move(next);
+    }
+    for (auto& point : points) cases.push_back({scene, std::move(point)});
+  }
+  return cases;
+}
+
 // A row's jobs: the velocity Verlet run with its measurements, the energy gain at each step
 // size, CVODE's run.
 struct Piece {
   enum Kind { run, energy, cvode } kind = run;
   int k = 0;  // energy: the gain at h / 2^k
 };
-std::vector<Piece> row_pieces(bool quick) {
+std::vector<Piece> row_pieces(bool quick, bool sweep) {
   std::vector<Piece> pieces = {{Piece::run, 0}};
+  if (sweep) return pieces;
   for (int k = 0; k < collide_energy_steps(quick); ++k) pieces.push_back({Piece::energy, k});
   pieces.push_back({Piece::cvode, 0});
   return pieces;
@@ -153,6 +218,46 @@ std::string piece_label(const std::string& scene, const char* method, const Piec
 // The cut: one velocity Verlet run of the slab and two evaluations.
 double cut_cost(bool quick) {
   return quick ? 3.0 : 18.0;
+}
+
+// The sweep's rows: the swept values and the run's measurements (a sweep runs no energy gains
+// and no CVODE: those fields are left out).
+int print_sweep(const CollideFlags& f,
+                const std::vector<std::pair<std::string, std::vector<std::string>>>& axes,
+                const std::vector<CollideRow>& rows) {
+  const auto value = [](const CollideRow& r, const std::string& name) {
+    for (const auto& [n, v] : r.parameters)
+      if (n == name) return v;
+    return std::string();
+  };
+  if (f.json) {
+    nlohmann::json grid = nlohmann::json::object();
+    for (const auto& [name, values] : axes) grid[name] = values;
+    nlohmann::json j = {{"sweep", grid}, {"rows", nlohmann::json::array()}};
+    for (const CollideRow& r : rows) {
+      nlohmann::json row = row_json(r);
+      row.erase("energy_gain_per_bounce");
+      row.erase("cvode_error_test_failures");
+      j["rows"].push_back(std::move(row));
+    }
+    std::cout << j.dump(2) << "\n";
+    return 0;
+  }
+  const auto opt = [](const auto& v, const char* spec) {
+    return v ? fmt::format(fmt::runtime(spec), *v) : std::string("-");
+  };
+  fmt::print("{:<6} ", "scene");
+  for (const auto& axis : axes) fmt::print("{:>10} ", axis.first);
+  fmt::print("{:<10} {:>6} {:>9} {:>14} {:>10}  {}\n", "method", "flips", "tunnelled",
+             "deepest/(t/2)", "force_jump", "status");
+  for (const CollideRow& r : rows) {
+    fmt::print("{:<6} ", r.scene);
+    for (const auto& axis : axes) fmt::print("{:>10} ", value(r, axis.first));
+    fmt::print("{:<10} {:>6} {:>9} {:>14} {:>10.3g}  {}\n", r.method, opt(r.direction_flips, "{}"),
+               opt(r.tunnelled_points, "{}"), opt(r.deepest_over_half_thickness, "{:.3f}"),
+               r.force_jump, r.status);
+  }
+  return 0;
 }
 
 int print_collide(const CollideFlags& f, const std::vector<CollideRow>& rows) {
@@ -192,45 +297,56 @@ Plan collide_plan(const CollideFlags& f) {
           fmt::format("--scene: invalid value '{}'; accepted: {}", s, fmt::join(known, ", ")));
   struct State {
     CollideFlags flags;
-    std::vector<std::string> scenes;
+    std::vector<std::pair<std::string, std::vector<std::string>>> axes;
+    std::vector<Case> cases;
     Progress progress;
   };
   auto st = std::make_shared<State>();
   st->flags = f;
-  st->scenes = f.scenes.empty() ? known : f.scenes;
-  // A bad --set exits 2 here, before any job runs (the cut's slab too); a --cut that cannot be
-  // written in the plan's prepare.
-  std::vector<std::string> checked = st->scenes;
-  if (!f.cut.empty() && std::find(checked.begin(), checked.end(), "slab") == checked.end())
-    checked.push_back("slab");
-  for (const std::string& scene : checked) {
+  st->axes = sweep_axes(f);
+  const bool sweep = !st->axes.empty();
+  if (sweep && !f.cut.empty())
+    throw UsageError(
+        fmt::format("--cut: invalid with --sweep '{}'; accepted: one of the two", f.sweep.front()));
+  // A sweep is of the slab's tunnelling unless --scene says otherwise.
+  const std::vector<std::string> scenes = !f.scenes.empty() ? f.scenes
+                                          : sweep           ? std::vector<std::string>{"slab"}
+                                                            : known;
+  st->cases = collide_cases(scenes, f, st->axes);
+  // A bad --set or --sweep value exits 2 here, before any job runs (the cut's slab too); a --cut
+  // that cannot be written in the plan's prepare.
+  std::vector<Case> checked = st->cases;
+  if (!f.cut.empty() && std::find(scenes.begin(), scenes.end(), "slab") == scenes.end())
+    checked.push_back({"slab", f.sets});
+  for (const Case& c : checked) {
     try {
-      check_collide_scene(scene, f.quick, f.sets);
+      check_collide_scene(c.scene, f.quick, c.sets);
     } catch (const InvalidParameter& e) {
-      throw UsageError(fmt::format("--set (softbodies, scene {}): {}", scene, e.what()));
+      throw UsageError(fmt::format("{} (softbodies, scene {}): {}",
+                                   sweep ? "--set/--sweep" : "--set", c.scene, e.what()));
     }
   }
   static constexpr const char* kMethods[] = {"naive", "consistent"};
-  const std::vector<Piece> pieces = row_pieces(f.quick);
+  const std::vector<Piece> pieces = row_pieces(f.quick, sweep);
   const std::size_t per_row = pieces.size();
   Plan plan;
   plan.what = "collide";
-  for (const std::string& scene : st->scenes)
+  for (const Case& c : st->cases)
     for (const char* method : kMethods)
       for (const Piece& p : pieces)
-        plan.jobs.push_back({piece_label(scene, method, p), piece_cost(scene, p, f.quick), {}});
+        plan.jobs.push_back({piece_label(c.scene, method, p), piece_cost(c.scene, p, f.quick), {}});
   const std::size_t rows = plan.jobs.size() / per_row;
   if (!f.cut.empty()) plan.jobs.push_back({"collide slab cut", cut_cost(f.quick), {}});
   const std::size_t total = plan.jobs.size();
   plan.run = [st, pieces, rows, total](std::size_t i, const std::vector<const Bytes*>&) {
     const bool quick = st->flags.quick;
-    const auto& sets = st->flags.sets;
     if (i == rows * pieces.size()) {
       st->progress.step(total, "collide slab cut");
-      return wire::encode(cut_json(collide_cut(quick, sets)).dump(1));
+      return wire::encode(cut_json(collide_cut(quick, st->flags.sets)).dump(1));
     }
     const std::size_t row = i / pieces.size();
-    const std::string& scene = st->scenes[row / 2];
+    const std::string& scene = st->cases[row / 2].scene;
+    const auto& sets = st->cases[row / 2].sets;
     const char* method = kMethods[row % 2];
     const Piece& p = pieces[i % pieces.size()];
     st->progress.step(total, piece_label(scene, method, p));
@@ -254,13 +370,16 @@ Plan collide_plan(const CollideFlags& f) {
     for (std::size_t r = 0; r < rows; ++r) {
       const std::size_t first = r * pieces.size();
       CollideRow row = wire::decode<CollideRow>(results[first].bytes);
-      std::vector<EnergyGain> gains;
-      for (std::size_t k = 1; k + 1 < pieces.size(); ++k)
-        gains.push_back(wire::decode<EnergyGain>(results[first + k].bytes));
-      complete_row(row, std::move(gains),
-                   wire::decode<CvodeCount>(results[first + pieces.size() - 1].bytes));
+      if (pieces.size() > 1) {
+        std::vector<EnergyGain> gains;
+        for (std::size_t k = 1; k + 1 < pieces.size(); ++k)
+          gains.push_back(wire::decode<EnergyGain>(results[first + k].bytes));
+        complete_row(row, std::move(gains),
+                     wire::decode<CvodeCount>(results[first + pieces.size() - 1].bytes));
+      }
       printed.push_back(std::move(row));
     }
+    if (!st->axes.empty()) return print_sweep(st->flags, st->axes, printed);
     if (!st->flags.cut.empty()) {
       AtomicFile cut("--cut", st->flags.cut);
       cut.stream() << wire::decode<std::string>(results[rows * pieces.size()].bytes) << "\n";
@@ -285,6 +404,10 @@ Action add_collide(CLI::App& app) {
   cmd->add_option("--cut", f->cut,
                   "Also write the slab's state of deepest penetration in the consistent run, cut "
                   "through the sphere, with both responses' forces on it, as JSON to this file");
+  cmd->add_option("--sweep", f->sweep,
+                  "NAME=V1,V2,...: run the scene (default slab) at every point of the grid of "
+                  "these softbodies parameters (repeatable: the product), one velocity Verlet run "
+                  "per point and method: flips, tunnelled points, deepest penetration");
   cmd->add_flag("--json", f->json, "Machine-readable output on stdout: {\"rows\": [...]}");
   return planned_action(cmd, [f] { return collide_plan(*f); });
 }

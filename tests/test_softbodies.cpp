@@ -287,6 +287,14 @@ TEST(SoftBodies, CollideCountsTunnelledPointsOnTheSlabsFarSideOnly) {
   const Vec through = moved(-0.5 * t - 0.01 - (high - low));
   EXPECT_EQ(collide_tunnelled_points(*s, through), nv);
   EXPECT_EQ(collide_tunnelled_points(*s, y0), 0);
+  // The deepest contact below the top: the lowest vertex, t / 2 + t / 4 under the undeformed
+  // top (the midsurface the mean of a column's z, symmetric about 0: round-off of a few
+  // t-sized terms); none before the sphere touches, none once it is wholly through.
+  const auto below = collide_depth_below_top(*s, half);
+  ASSERT_TRUE(below.has_value());
+  EXPECT_NEAR(*below, 0.75 * t, 16 * kEps * t);
+  EXPECT_FALSE(collide_depth_below_top(*s, y0).has_value());
+  EXPECT_FALSE(collide_depth_below_top(*s, through).has_value());
 }
 
 // collide's parting test: the pair's bodies at their initial state close (not separating),
@@ -345,13 +353,16 @@ TEST(SoftBodies, SlowCollideQuickJsonHasEveryRowAndTheExactConsistentDepth) {
   const double naive = by["press/naive"].at("depth_error").get<double>();
   EXPECT_LE(consistent, 1e3 * kEps);
   EXPECT_GT(naive, 1e3 * kEps);  // not exact: beyond the same round-off bound
+  // The slab is hit fast enough (8 m/s on these meshes, the sweep's window: README, "odestudy
+  // collide") that the naive response's points pass the midsurface (deepest over t / 2 above 1)
+  // and end on the far side; the consistent one's neither flip nor end there.
   EXPECT_GT(by["slab/naive"].at("direction_flips").get<long>(), 0);
-  // Tunnelled points as the issue defines them (ended on the far side, not in the slab's
-  // lower half): the naive response leaves none there at t_end on these meshes either (README,
-  // "odestudy collide"), so only the consistent one's 0 is asserted.
+  EXPECT_GT(by["slab/naive"].at("tunnelled_points").get<long>(), 0);
+  EXPECT_GT(by["slab/naive"].at("deepest_over_half_thickness").get<double>(), 1.0);
   EXPECT_EQ(by["slab/consistent"].at("direction_flips").get<long>(), 0);
   EXPECT_EQ(by["slab/consistent"].at("tunnelled_points").get<long>(), 0);
   EXPECT_TRUE(by["pair/naive"].at("depth_error").is_null());
+  EXPECT_TRUE(by["pair/naive"].at("deepest_over_half_thickness").is_null());
 }
 
 TEST(SoftBodies, CollideRejectsAnUnknownScene) {
@@ -387,6 +398,79 @@ TEST(SoftBodies, CollideSetOverridesTheSceneAndRejectsBadValues) {
     EXPECT_EQ(r.at("parameters").at("thickness"), "0.09") << r.dump();  // 3 x spacing 3 cm
     EXPECT_EQ(r.at("direction_flips"), 0);
     EXPECT_EQ(r.at("tunnelled_points"), 0);
+  }
+}
+
+// collide --sweep: one velocity Verlet run per grid point and method over the slab, the product
+// of the axes with the last one fastest, each row the plain run's (the same fields as
+// `collide --scene slab --set ...` for that point, no energy gains, no CVODE). At 2 m/s no
+// sphere vertex of either response passes the slab's midsurface (deepest over t / 2 below 1)
+// and nothing flips; at 8 m/s (the collide row's speed) the naive one's pass it, flip and end
+// on the far side, the consistent one's neither flip nor end there (README, "odestudy
+// collide": the sweep).
+TEST(SoftBodies, CollideSweepRunsTheGridAsThePlainRows) {
+  const CliOutcome o = run_cli("collide --quick --json --sweep speed=2,8 --sweep k_contact=3000");
+  ASSERT_EQ(o.code, 0) << o.err;
+  const auto j = nlohmann::json::parse(o.out);
+  EXPECT_EQ(j.at("sweep"),
+            nlohmann::json::parse(R"({"speed": ["2", "8"], "k_contact": ["3000"]})"));
+  const auto& rows = j.at("rows");
+  ASSERT_EQ(rows.size(), 4u);
+  const char* speeds[] = {"2", "2", "8", "8"};
+  const char* methods[] = {"naive", "consistent", "naive", "consistent"};
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const auto& r = rows[i];
+    EXPECT_EQ(r.at("scene"), "slab");
+    EXPECT_EQ(r.at("method"), methods[i]);
+    EXPECT_EQ(r.at("parameters").at("speed"), speeds[i]);
+    EXPECT_EQ(r.at("parameters").at("k_contact"), "3000");
+    EXPECT_EQ(r.at("status"), "ok") << r.dump();
+    EXPECT_FALSE(r.contains("energy_gain_per_bounce"));
+    EXPECT_FALSE(r.contains("cvode_error_test_failures"));
+  }
+  for (std::size_t i = 0; i < 2; ++i) {
+    EXPECT_LT(rows[i].at("deepest_over_half_thickness").get<double>(), 1.0) << rows[i].dump();
+    EXPECT_EQ(rows[i].at("direction_flips"), 0) << rows[i].dump();
+  }
+  EXPECT_GT(rows[2].at("deepest_over_half_thickness").get<double>(), 1.0);
+  EXPECT_GT(rows[2].at("direction_flips").get<long>(), 0);
+  EXPECT_GT(rows[2].at("tunnelled_points").get<long>(), 0);
+  EXPECT_EQ(rows[3].at("direction_flips"), 0);
+  EXPECT_EQ(rows[3].at("tunnelled_points"), 0);
+  // A point of the grid is the plain row with that --set (at rest far above: no contact, quick).
+  const CliOutcome plain =
+      run_cli("collide --quick --json --scene slab --set gap=0.2 --set speed=0");
+  const CliOutcome swept = run_cli("collide --quick --json --set gap=0.2 --sweep speed=0");
+  ASSERT_EQ(plain.code, 0) << plain.err;
+  ASSERT_EQ(swept.code, 0) << swept.err;
+  const auto a = nlohmann::json::parse(plain.out).at("rows"),
+             b = nlohmann::json::parse(swept.out).at("rows");
+  ASSERT_EQ(a.size(), 2u);
+  ASSERT_EQ(b.size(), 2u);
+  for (std::size_t i = 0; i < 2; ++i)
+    for (const char* field :
+         {"scene", "method", "depth_error", "direction_flips", "tunnelled_points",
+          "deepest_over_half_thickness", "force_jump", "status", "parameters"})
+      EXPECT_EQ(a[i].at(field), b[i].at(field)) << field;
+}
+
+// Bad --sweep input exits 2 with one line naming the flag, the value and what is accepted.
+TEST(SoftBodies, CollideSweepRejectsBadInput) {
+  struct Case {
+    const char* args;
+    const char* names;
+  };
+  for (const Case& c : {Case{"--sweep speed", "speed"}, Case{"--sweep speed=1,,2", "speed=1,,2"},
+                        Case{"--sweep speed=1 --sweep speed=2", "swept twice"},
+                        Case{"--sweep speed=1 --set speed=2", "also set by --set"},
+                        Case{"--sweep thickness=0.03,9", "thickness"},
+                        Case{"--sweep response=naive", "set by the study"},
+                        Case{"--sweep speed=1 --cut x.json", "--cut"}}) {
+    const CliOutcome o = run_cli(std::string("collide --quick ") + c.args);
+    EXPECT_EQ(o.code, 2) << c.args;
+    EXPECT_NE(o.err.find(c.names), std::string::npos) << c.args << ": " << o.err;
+    EXPECT_NE(o.err.find("accepted"), std::string::npos) << c.args << ": " << o.err;
+    EXPECT_EQ(std::count(o.err.begin(), o.err.end(), '\n'), 1) << c.args << ": " << o.err;
   }
 }
 
