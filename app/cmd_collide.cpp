@@ -231,8 +231,8 @@ int print_sweep(const CollideFlags& f,
     return std::string();
   };
   if (f.json) {
-    nlohmann::json grid = nlohmann::json::object();
-    for (const auto& [name, values] : axes) grid[name] = values;
+    nlohmann::json grid = nlohmann::json::array();  // the axes in the flags' order
+    for (const auto& [name, values] : axes) grid.push_back({{"name", name}, {"values", values}});
     nlohmann::json j = {{"sweep", grid}, {"rows", nlohmann::json::array()}};
     for (const CollideRow& r : rows) {
       nlohmann::json row = row_json(r);

@@ -412,8 +412,10 @@ TEST(SoftBodies, CollideSweepRunsTheGridAsThePlainRows) {
   const CliOutcome o = run_cli("collide --quick --json --sweep speed=2,8 --sweep k_contact=3000");
   ASSERT_EQ(o.code, 0) << o.err;
   const auto j = nlohmann::json::parse(o.out);
-  EXPECT_EQ(j.at("sweep"),
-            nlohmann::json::parse(R"({"speed": ["2", "8"], "k_contact": ["3000"]})"));
+  EXPECT_EQ(
+      j.at("sweep"),
+      nlohmann::json::parse(
+          R"([{"name": "speed", "values": ["2", "8"]}, {"name": "k_contact", "values": ["3000"]}])"));
   const auto& rows = j.at("rows");
   ASSERT_EQ(rows.size(), 4u);
   const char* speeds[] = {"2", "2", "8", "8"};
