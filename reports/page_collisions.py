@@ -169,7 +169,9 @@ def collisions_page(data):
             "*flips* (the slab: sign changes of the force's vertical direction on a sphere "
             "vertex between consecutive steps in contact), *tunnelled* (the slab: sphere vertices "
             "on the slab's far side at the end: below its deformed midsurface and in none of its "
-            "tets), *force jump* (the largest change of the contact forces in one step over their "
+            "tets), *deepest / (t/2)* (the slab: the deepest a sphere vertex in contact got below the "
+            "slab's deformed top over the run, over half the thickness: above 1 it crossed the "
+            "midsurface, where the naive closest surface point is on the far face), *force jump* (the largest change of the contact forces in one step over their "
             "largest value: continuous forces give O(h)), *energy gain* ((E(t_p) − E(0)) / E(0) "
             "of the undamped bounce at h, h/2, ..., t_p the first step after contact at which no "
             "point penetrates and the two sides move apart, up to 4 t_end: E has no term for the "
@@ -177,10 +179,11 @@ def collisions_page(data):
             "contact or the bodies do not part), *CVODE netf* (CVODE's error-test failures: a "
             "discontinuous force shows there). A dash elsewhere: the quantity does not apply to "
             "the scene.")
-        s.table(["scene", "method", "depth error", "flips", "tunnelled", "force jump",
+        s.table(["scene", "method", "depth error", "flips", "tunnelled", "deepest / (t/2)", "force jump",
                  "energy gain at h, h/2, ...", "CVODE netf", "h [s]", "status"],
                 [[r["scene"], r["method"], r.get("depth_error"), r.get("direction_flips"),
-                  r.get("tunnelled_points"), r["force_jump"], gains(r),
+                  r.get("tunnelled_points"), r.get("deepest_over_half_thickness"), r["force_jump"],
+                  gains(r),
                   r["cvode_error_test_failures"], r["parameters"]["dt"], r["status"]]
                  for r in rows.value])
         sn, sc = row("slab", "naive"), row("slab", "consistent")
