@@ -94,30 +94,41 @@ TEST(Mpi, SlowWholeQuickReportGivesTheSerialData) {
 // of processor time. The process's own time is no sign of it: under the sanitizers start-up
 // alone takes seconds, and a rank killed before rank 0 schedules is not this test's case.
 // mpirun stops the others, rank 0 names the rank and its job, and the previous report is left
-// byte for byte.
+// byte for byte. The thread's time is summed over its jobs, so the kill can land between two
+// of them (the cloth part's jobs take 0.15 to 0.2 s); that ending is reported too ("ended
+// between jobs") and checked the same way, and the run is repeated, up to 4 times, until one
+// kill lands inside a job, the case whose message names the rank's pid and its job.
 TEST(Mpi, AKilledRankIsReportedAndThePreviousReportKept) {
-  const fs::path dir = previous_report("odestudy_jobs_mpi_killed");
-  const auto before = snapshot(dir);
-  pid_t victim = 0;
-  const Outcome o = mpirun(2, "report --quick --part cloth --no-render --out " + dir.string(),
-                           false, [&](pid_t run) {
-                             if (victim == 0)
-                               for (pid_t p : descendants(run))
-                                 if (environment_of(p, "OMPI_COMM_WORLD_RANK") == "1") victim = p;
-                             if (victim == 0) return true;
-                             if (thread_cpu_seconds(victim, "odestudy-jobs") < 0.5) return true;
-                             ::kill(victim, SIGKILL);
-                             return false;
-                           });
-  ASSERT_NE(victim, 0) << o.err;
-  EXPECT_NE(o.code, 0);
-  EXPECT_NE(o.err.find("rank 1 (pid " + std::to_string(victim)), std::string::npos) << o.err;
-  EXPECT_NE(o.err.find("ended while running job "), std::string::npos) << o.err;
-  EXPECT_NE(o.err.find("is unchanged"), std::string::npos) << o.err;
-  EXPECT_TRUE(snapshot(dir) == before) << "the previous report was changed";
-  EXPECT_LT(o.seconds, 60.0);
-  EXPECT_EQ(o.leftovers, 0u);
-  fs::remove_all(dir);
+  bool inside_a_job = false;
+  for (int attempt = 0; attempt < 4 && !inside_a_job; ++attempt) {
+    const fs::path dir = previous_report("odestudy_jobs_mpi_killed");
+    const auto before = snapshot(dir);
+    pid_t victim = 0;
+    const Outcome o = mpirun(2, "report --quick --part cloth --no-render --out " + dir.string(),
+                             false, [&](pid_t run) {
+                               if (victim == 0)
+                                 for (pid_t p : descendants(run))
+                                   if (environment_of(p, "OMPI_COMM_WORLD_RANK") == "1") victim = p;
+                               if (victim == 0) return true;
+                               if (thread_cpu_seconds(victim, "odestudy-jobs") < 0.5) return true;
+                               ::kill(victim, SIGKILL);
+                               return false;
+                             });
+    ASSERT_NE(victim, 0) << o.err;
+    EXPECT_NE(o.code, 0);
+    inside_a_job = o.err.find("ended while running job ") != std::string::npos;
+    if (inside_a_job) {
+      EXPECT_NE(o.err.find("rank 1 (pid " + std::to_string(victim)), std::string::npos) << o.err;
+    } else {
+      EXPECT_NE(o.err.find("rank 1 ended between jobs"), std::string::npos) << o.err;
+    }
+    EXPECT_NE(o.err.find("is unchanged"), std::string::npos) << o.err;
+    EXPECT_TRUE(snapshot(dir) == before) << "the previous report was changed";
+    EXPECT_LT(o.seconds, 60.0);
+    EXPECT_EQ(o.leftovers, 0u);
+    fs::remove_all(dir);
+  }
+  EXPECT_TRUE(inside_a_job) << "no kill of 4 landed inside a job";
 }
 
 TEST(Mpi, AJobPastTheTimeoutEndsTheRun) {
