@@ -468,10 +468,13 @@ const checks = {
       requestAnimationFrame(watch);
     }));
     expect(seen.shown.length > 10, `only ${seen.shown.length} frames shown in 5 s`);
-    // Between two animation frames more frames may arrive; the queue holds at most capacity.
-    expect(seen.worstLag <= seen.capacity, `a frame shown ${seen.worstLag} received frames ` +
-      `behind the newest; the queue's capacity is ${seen.capacity}`);
-    expect(seen.maxLag <= seen.capacity - 1, `drawn ${seen.maxLag} frames behind the newest`);
+    // The bound is the queue's at the moment it draws (maxLag, counted by the page when it
+    // takes the frame to draw). The watcher's own reading, received - arrival (worstLag), is
+    // not a bound: when the page's animation-frame callback runs after the watcher's in a frame
+    // (their order follows when each re-registered), a burst that came since the last draw is
+    // counted against the frame drawn before it (a loaded machine gave 6 once).
+    expect(seen.maxLag <= seen.capacity - 1, `drawn ${seen.maxLag} frames behind the newest ` +
+      `(watcher's reading ${seen.worstLag}); the queue's capacity is ${seen.capacity}`);
     for (let i = 1; i < seen.shown.length; ++i) {
       expect(seen.shown[i].seq > seen.shown[i - 1].seq,
         `frame ${seen.shown[i].seq} shown after frame ${seen.shown[i - 1].seq}`);
