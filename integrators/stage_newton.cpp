@@ -207,14 +207,11 @@ StepStatus StageNewton::solve(const Problem& p, double t, double h, double theta
       z = trial_;
       return StepStatus::ok;
     }
-    // Backtracking from the full step until phi decreases sufficiently.
+    // Backtracking from the full step until phi decreases sufficiently (plain Newton: the
+    // full step); the trial's residual is the next iteration's.
     double alpha = 1.0;
-    while (line_search_) {
-      const double phi_trial = residual(p, ts, h, theta, y, trial_);
-      if (phi_trial <= (1.0 - 2.0 * kArmijo * alpha) * phi) {  // false for NaN
-        phi = phi_trial;
-        break;
-      }
+    double phi_trial = residual(p, ts, h, theta, y, trial_);
+    while (line_search_ && !(phi_trial <= (1.0 - 2.0 * kArmijo * alpha) * phi)) {  // NaN: cut
       ++stats.line_search_backtracks;
       // The minimizer of the quadratic q(a) with q(0) = phi, q'(0) = -2 phi, q(alpha) =
       // phi_trial, in [alpha / 10, alpha / 2]; a non-finite trial takes the smallest cut.
@@ -231,8 +228,9 @@ StepStatus StageNewton::solve(const Problem& p, double t, double h, double theta
         return StepStatus::nonlinear_solve_failed;
       }
       trial_ = z + alpha * dz_;
+      phi_trial = residual(p, ts, h, theta, y, trial_);
     }
-    if (!line_search_) phi = residual(p, ts, h, theta, y, trial_);
+    phi = phi_trial;
     z = trial_;
   }
   stats.message = fmt::format(

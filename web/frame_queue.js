@@ -16,7 +16,6 @@ export class FrameQueue {
     this.capacity = capacity;
     this.trimAfter = trimAfter;
     this.frames = [];
-    this.received = 0; // frames pushed since the last clear
     this.dropped = 0; // frames never drawn (beyond capacity, trimmed or cleared)
     this.lowest = Infinity; // the smallest length left after a take() since the last trim check
     this.takes = 0;
@@ -25,7 +24,6 @@ export class FrameQueue {
 
   push(frame) {
     this.frames.push(frame);
-    this.received += 1;
     while (this.frames.length > this.capacity) {
       this.frames.shift();
       this.dropped += 1;
