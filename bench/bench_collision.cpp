@@ -8,6 +8,11 @@
 //   broad_phase_fcl_hash  managers (refit/rehash, then collide), and its spatial hashing
 //   tet_pair_phase        the tets' boxes in the hash (each in its corner cell), each
 //                         overlapping pair once
+//   broad_phase_copies    the 1k body of broad_phase, 1 to 200 copies side by side: the
+//                         working set grows, the work per tet does not
+//   broad_phase_hashed,   the same with the tables always hashed (DetectionSettings::
+//   tet_pair_phase_hashed dense_cells = false; the layout before the dense one), for the
+//                         comparison in one run; counter dense: the layout the run had
 //   vertex_in_tet         the narrow phase per candidate: barycentric test, exact signs
 //   tet_tet, tet_tet_cgal the exact tet-tet test per candidate pair, ours and CGAL's
 //                         do_intersect with its filtered kernel (Epick)
@@ -125,10 +130,12 @@ void per_item(benchmark::State& state, const char* name, double items, double se
 
 // ---- broad phase -------------------------------------------------------------------------
 
-void broad_phase(benchmark::State& state) {
+// dense_cells: the tables' dense layout where the cells fit (the default), or always the
+// hash (the layout before it, for the comparison in one run).
+void broad_phase_layout(benchmark::State& state, bool dense_cells) {
   const BenchBody b = cube(state.range(0), Vec3::Zero(), 3);
   const std::vector<BodyState> bodies = {b.state(true)};
-  CollisionDetector detector;
+  CollisionDetector detector({.dense_cells = dense_cells});
   std::size_t candidates = 0, tests = 0;
   const auto run = [&] {
     tests = 0;
@@ -142,8 +149,39 @@ void broad_phase(benchmark::State& state) {
   state.counters["tets"] = tets;
   state.counters["candidates_per_tet"] = static_cast<double>(candidates) / tets;
   state.counters["tests_per_tet"] = static_cast<double>(tests) / tets;
+  state.counters["dense"] = detector.dense();
+}
+void broad_phase(benchmark::State& state) {
+  broad_phase_layout(state, true);
+}
+void broad_phase_hashed(benchmark::State& state) {
+  broad_phase_layout(state, false);
 }
 
+// The 1k-tet body of broad_phase repeated `copies` times side by side (apart, each testing
+// itself): the same boundary fraction and candidates per tet as at 1k, a working set that
+// grows with the copies. It tells a cache effect (ns a tet grows) from the surface's share
+// of the work (it would not).
+void broad_phase_copies(benchmark::State& state) {
+  std::vector<BenchBody> copies;
+  for (long k = 0; k < state.range(0); ++k) {
+    copies.push_back(
+        cube(1000, Vec3(1.5 * static_cast<double>(k), 0.0, 0.0), 3 + static_cast<unsigned>(k)));
+  }
+  const std::vector<BodyState> bodies = states(copies, true);
+  CollisionDetector detector;
+  std::size_t candidates = 0;
+  const auto run = [&] {
+    candidates = detector.for_each_vertex_tet_candidate(
+        bodies, [&](std::uint32_t, std::uint32_t, const Tet&, std::uint32_t, std::uint32_t,
+                    const Vec3&) {});
+  };
+  const double seconds = timed(state, run);
+  const double tets = tets_of(bodies);
+  per_item(state, "ns_per_tet", tets, seconds);
+  state.counters["candidates_per_tet"] = static_cast<double>(candidates) / tets;
+  state.counters["dense"] = detector.dense();
+}
 void broad_phase_brute(benchmark::State& state) {
   const BenchBody b = cube(state.range(0), Vec3::Zero(), 3);
   const BodyState body = b.state(true);
@@ -184,10 +222,10 @@ void broad_phase_fcl_hash(benchmark::State& state) {
 }
 #endif
 
-void tet_pair_phase(benchmark::State& state) {
+void tet_pair_phase_layout(benchmark::State& state, bool dense_cells) {
   const BenchBody b = cube(state.range(0), Vec3::Zero(), 3);
   const std::vector<BodyState> bodies = {b.state(true)};
-  CollisionDetector detector;
+  CollisionDetector detector({.dense_cells = dense_cells});
   std::size_t pairs = 0;
   const auto run = [&] {
     pairs = 0;
@@ -199,6 +237,13 @@ void tet_pair_phase(benchmark::State& state) {
   per_item(state, "ns_per_tet", tets, seconds);
   state.counters["tets"] = tets;
   state.counters["pairs_per_tet"] = static_cast<double>(pairs) / tets;
+  state.counters["dense"] = detector.tet_pairs_dense();
+}
+void tet_pair_phase(benchmark::State& state) {
+  tet_pair_phase_layout(state, true);
+}
+void tet_pair_phase_hashed(benchmark::State& state) {
+  tet_pair_phase_layout(state, false);
 }
 
 // ---- narrow phase ------------------------------------------------------------------------
@@ -366,12 +411,15 @@ void narrow_sizes(benchmark::internal::Benchmark* b) {
 }
 
 BENCHMARK(broad_phase)->Apply(broad_sizes);
+BENCHMARK(broad_phase_hashed)->Apply(broad_sizes);
+BENCHMARK(broad_phase_copies)->ArgName("copies")->Arg(1)->Arg(8)->Arg(64)->Arg(200)->UseRealTime();
 BENCHMARK(broad_phase_brute)->Apply(brute_sizes);
 #ifdef ODESTUDY_HAVE_FCL
 BENCHMARK(broad_phase_fcl_tree)->Apply(broad_sizes);
 BENCHMARK(broad_phase_fcl_hash)->Apply(brute_sizes);
 #endif
 BENCHMARK(tet_pair_phase)->Apply(broad_sizes);
+BENCHMARK(tet_pair_phase_hashed)->Apply(broad_sizes);
 BENCHMARK(vertex_in_tet)->Apply(narrow_sizes);
 BENCHMARK(tet_tet)->Apply(narrow_sizes);
 #ifdef ODESTUDY_HAVE_CGAL

@@ -91,8 +91,8 @@ void CollisionDetector::prepare(std::span<const BodyState> bodies) {
     const std::size_t table = settings_.table_size > 0
                                   ? settings_.table_size
                                   : next_prime(2 * std::max<std::size_t>(vertices, 1));
-    points_.configure(l, table);
-    tet_boxes_.configure(table);
+    points_.configure(l, table, settings_.dense_cells);
+    tet_boxes_.configure(table, settings_.dense_cells);
   }
 }
 

@@ -60,6 +60,9 @@ struct DetectionSettings {
   std::size_t table_size = 0;  // T; 0: the smallest prime >= 2 x the vertex count
   SelfSkip self_skip = SelfSkip::one_ring;
   bool tet_pairs = false;  // also find the intersecting tet pairs (exact tet-tet test)
+  // The tables' dense layout when the cells fit (spatial_hash.hpp); false: always the hash.
+  // The same results either way.
+  bool dense_cells = true;
 };
 
 // Vertex `vertex` of body P inside tet `tet` of body Q, with its barycentric coordinates.
@@ -111,6 +114,9 @@ class CollisionDetector {
   // The cell size and table size in use (after the first call).
   double cell_size() const { return points_.cell_size(); }
   std::size_t table_size() const { return points_.table_size(); }
+  // Whether the last vertex and tet-pair passes had their tables in the dense layout.
+  bool dense() const { return points_.dense(); }
+  bool tet_pairs_dense() const { return tet_boxes_.dense(); }
 
   // Finds the contacts at the bodies' current positions.
   void detect(std::span<const BodyState> bodies);

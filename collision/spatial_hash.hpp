@@ -19,6 +19,16 @@
 // cells hashed to the same bucket (hash collisions cost time, not correctness; even T = 1
 // gives exact answers).
 //
+// Dense layout: when the cells of the entries span a box of at most T cells (a compact body,
+// or the contact region of a few), seal() uses as a cell's bucket its index in that box in
+// (z, y, x) order instead of the hash: a collision-free hash into the same table (the dense
+// counting-sort grid, with the same stamps and the same radix sort). The entries then lie in
+// memory in spatial order, and a query sweeping neighbouring cells (the tets in mesh order)
+// walks them as a few streams; with the hash every new cell is a jump to a random bucket and
+// a random run, which at 10k tets and more no longer hit the nearest caches. A cell outside
+// the box has no entries. Both layouts give the same entries of a cell in the same (insertion)
+// order, so every result is the same; configure(..., false) keeps the hash always.
+//
 // BoxHash stores boxes (a tet's or a triangle's bounding box) in every cell they cover and
 // answers "which stored boxes overlap this box", each once: a pair of boxes is reported only
 // from the cell max(lo_a, lo_b) (componentwise), the first cell the two cell ranges share.
@@ -103,8 +113,9 @@ struct PointPayload {
 template <class Payload>
 class BasicSpatialHash {
  public:
-  // Sizes the table (setup: allocates). cell_size > 0 and finite, 1 <= table_size <= 2^31.
-  void configure(double cell_size, std::size_t table_size) {
+  // Sizes the table (setup: allocates). cell_size > 0 and finite, 1 <= table_size <= 2^31;
+  // allow_dense: the dense layout when the entries' cells fit in the table (header).
+  void configure(double cell_size, std::size_t table_size, bool allow_dense = true) {
     if (!(cell_size > 0.0) || !std::isfinite(cell_size)) {
       throw std::invalid_argument("SpatialHash: the cell size must be finite and > 0");
     }
@@ -117,9 +128,13 @@ class BasicSpatialHash {
     magic_ = ~std::uint64_t{0} / table_size + 1;  // wraps to 0 for T = 1, where h mod 1 = 0
     entries_.clear();
     now_ = 1;
+    allow_dense_ = allow_dense;
+    dense_ = false;
   }
   double cell_size() const { return cell_size_; }
   std::size_t table_size() const { return buckets_.size(); }
+  // Whether the last seal() chose the dense layout.
+  bool dense() const { return dense_; }
   // A new cell size for the next inserts (no allocation); only on an empty table.
   void set_cell_size(double cell_size) {
     assert(entries_.empty() && cell_size > 0.0 && std::isfinite(cell_size));
@@ -155,7 +170,7 @@ class BasicSpatialHash {
     }
   }
   void insert(const Cell& c, std::uint32_t id, const Payload& payload = {}) {
-    entries_.push_back({c, id, bucket_of(c), payload});
+    entries_.push_back({c, id, payload});
     sealed_ = false;
   }
   // Sorts the entries by bucket and stamps the buckets; queries need it after inserts.
@@ -166,7 +181,9 @@ class BasicSpatialHash {
   template <class F>
   void for_each_in_cell(const Cell& c, F&& f) const {
     assert(sealed_);
-    const Bucket& b = buckets_[bucket_of(c)];
+    const std::uint32_t slot = slot_of(c);
+    if (slot == kNoSlot) return;
+    const Bucket& b = buckets_[slot];
     if (b.stamp != now_) return;
     for (std::uint32_t e = b.start, end = b.start + b.count; e < end; ++e) {
       if (entries_[e].cell == c) f(entries_[e].id, entries_[e].payload);
@@ -179,6 +196,18 @@ class BasicSpatialHash {
   }
 
  private:
+  static constexpr std::uint32_t kNoSlot = ~std::uint32_t{0};
+  // The bucket of cell c in the layout of the last seal(): its index in the dense box (kNoSlot
+  // outside it), or the hash.
+  std::uint32_t slot_of(const Cell& c) const {
+    if (!dense_) return bucket_of(c);
+    if (!dense_box_.contains(c)) return kNoSlot;
+    const CellRange& r = dense_box_;
+    return (static_cast<std::uint32_t>(c.z - r.lo.z) * dense_y_ +
+            static_cast<std::uint32_t>(c.y - r.lo.y)) *
+               dense_x_ +
+           static_cast<std::uint32_t>(c.x - r.lo.x);
+  }
   // floor(v / l) clamped to +-2^30 (NaN to the lower clamp): truncation, corrected by one
   // below zero, is floor for every value in the clamped range.
   std::int32_t coordinate(double v) const {
@@ -196,8 +225,7 @@ class BasicSpatialHash {
   };
   struct Entry {
     Cell cell;
-    std::uint32_t id;
-    std::uint32_t bucket;
+    std::uint32_t id;  // no bucket: recomputed where needed, the entry is 8 bytes smaller
     [[no_unique_address]] Payload payload;
   };
   double cell_size_ = 1.0, inverse_cell_size_ = 1.0;
@@ -207,31 +235,56 @@ class BasicSpatialHash {
   std::vector<std::uint32_t> counts_;
   std::uint32_t now_ = 1;
   bool sealed_ = true;
+  bool allow_dense_ = true, dense_ = false;
+  CellRange dense_box_;                      // the entries' cells, in the dense layout
+  std::uint32_t dense_x_ = 0, dense_y_ = 0;  // its extents along x and y
+  std::size_t dense_count_ = 0;              // its cells
 };
 
 template <class Payload>
 void BasicSpatialHash<Payload>::seal() {
+  // The layout: dense when the box of the entries' cells has at most T cells.
+  dense_ = false;
+  if (allow_dense_ && !entries_.empty()) {
+    CellRange box{entries_.front().cell, entries_.front().cell};
+    for (const Entry& e : entries_) {
+      box.lo = {std::min(box.lo.x, e.cell.x), std::min(box.lo.y, e.cell.y),
+                std::min(box.lo.z, e.cell.z)};
+      box.hi = max_cell(box.hi, e.cell);
+    }
+    if (box.count() <= static_cast<double>(buckets_.size())) {
+      dense_ = true;
+      dense_box_ = box;
+      dense_x_ = static_cast<std::uint32_t>(box.hi.x - box.lo.x) + 1;
+      dense_y_ = static_cast<std::uint32_t>(box.hi.y - box.lo.y) + 1;
+      dense_count_ = static_cast<std::size_t>(box.count());
+    }
+  }
   // LSD radix sort by bucket, 11 bits a pass, as many passes as the table size needs; stable,
   // so each bucket keeps the insertion order.
   constexpr unsigned kBits = 11, kRadix = 1u << kBits;
   counts_.resize(kRadix);
   sorted_.resize(entries_.size());
-  for (unsigned shift = 0; (std::uint64_t{buckets_.size() - 1} >> shift) > 0; shift += kBits) {
+  const std::uint64_t top = (dense_ ? dense_count_ : buckets_.size()) - 1;  // largest bucket
+  for (unsigned shift = 0; (top >> shift) > 0; shift += kBits) {
     std::fill(counts_.begin(), counts_.end(), 0u);
-    for (const Entry& e : entries_) ++counts_[(e.bucket >> shift) & (kRadix - 1)];
+    for (const Entry& e : entries_) ++counts_[(slot_of(e.cell) >> shift) & (kRadix - 1)];
     std::uint32_t sum = 0;
     for (std::uint32_t& c : counts_) {
       const std::uint32_t n = c;
       c = sum;
       sum += n;
     }
-    for (const Entry& e : entries_) sorted_[counts_[(e.bucket >> shift) & (kRadix - 1)]++] = e;
+    for (const Entry& e : entries_) {
+      sorted_[counts_[(slot_of(e.cell) >> shift) & (kRadix - 1)]++] = e;
+    }
     entries_.swap(sorted_);
   }
   for (std::uint32_t i = 0; i < entries_.size();) {
     std::uint32_t j = i + 1;
-    while (j < entries_.size() && entries_[j].bucket == entries_[i].bucket) ++j;
-    buckets_[entries_[i].bucket] = {now_, i, j - i};
+    const std::uint32_t slot = slot_of(entries_[i].cell);
+    while (j < entries_.size() && slot_of(entries_[j].cell) == slot) ++j;
+    buckets_[slot] = {now_, i, j - i};
     i = j;
   }
   sealed_ = true;
@@ -244,8 +297,8 @@ class BoxHash {
  public:
   static constexpr double kMaxCells = 64.0;
 
-  void configure(double cell_size, std::size_t table_size) {
-    hash_.configure(cell_size, table_size);
+  void configure(double cell_size, std::size_t table_size, bool allow_dense = true) {
+    hash_.configure(cell_size, table_size, allow_dense);
   }
   const SpatialHash& hash() const { return hash_; }
   void clear();
@@ -316,7 +369,10 @@ class BoxPairHash {
     Aabb box;
   };
 
-  void configure(std::size_t table_size) { hash_.configure(1.0, table_size); }
+  void configure(std::size_t table_size, bool allow_dense = true) {
+    hash_.configure(1.0, table_size, allow_dense);
+  }
+  bool dense() const { return hash_.dense(); }
   std::size_t table_size() const { return hash_.table_size(); }
   double cell_size() const { return hash_.cell_size(); }
   void clear() {

@@ -159,6 +159,99 @@ TEST(CollisionSpatialHash, QueriesReturnTheTrueCellOnlyAndClearIsAStamp) {
   EXPECT_EQ(next_prime(7919), 7919u);
 }
 
+TEST(CollisionSpatialHash, DenseLayoutEqualsTheHashAndBruteForce) {
+  // Random points around the origin (negative cells too), some sets with far points (cells
+  // clamped at +-2^30, a box of cells far beyond any table); cell sizes from small to large;
+  // tables of 1 and 7 buckets, one bucket fewer than the box of occupied cells, exactly as
+  // many, one more, and the default 2 x entries. The dense layout must be chosen exactly when
+  // the box fits, and both layouts must return, for every cell of the box and around it, the
+  // entries of that cell in insertion order (the brute-force list), also after a clear().
+  std::mt19937 g(11);
+  std::uniform_real_distribution<double> u(-2.0, 1.5);
+  std::size_t dense_runs = 0, hashed_runs = 0;
+  for (int set = 0; set < 4; ++set) {
+    std::vector<Vec3> points(set == 0 ? 1 : 150);
+    for (Vec3& p : points) p = Vec3(u(g), u(g), u(g));
+    if (set == 3) {
+      points[10] = Vec3::Constant(1e300);
+      points[20] = Vec3(-1e300, 0.0, 0.0);
+    }
+    for (double l : {0.3, 1.0, 4.0}) {
+      PointHash probe;
+      probe.configure(l, 1);
+      std::vector<Cell> cells;
+      for (const Vec3& p : points) cells.push_back(probe.cell_of(p));
+      CellRange box{cells[0], cells[0]};
+      for (const Cell& c : cells) {
+        box.lo = {std::min(box.lo.x, c.x), std::min(box.lo.y, c.y), std::min(box.lo.z, c.z)};
+        box.hi = max_cell(box.hi, c);
+      }
+      const double occupied_box = box.count();
+      std::vector<std::size_t> tables = {1, 7, next_prime(2 * points.size())};
+      if (occupied_box < 1e6) {
+        const auto b = static_cast<std::size_t>(occupied_box);
+        for (std::size_t t : {b - 1, b, b + 1}) {
+          if (t >= 1) tables.push_back(t);
+        }
+      }
+      // The cells queried: the box grown by one (the whole box only when it is small).
+      CellRange around{{box.lo.x - 1, box.lo.y - 1, box.lo.z - 1},
+                       {box.hi.x + 1, box.hi.y + 1, box.hi.z + 1}};
+      std::vector<Cell> queries;
+      if (around.count() < 1e5) {
+        around.for_each([&](const Cell& c) { queries.push_back(c); });
+      } else {
+        queries = cells;
+        queries.push_back({0, 0, 0});
+      }
+      for (std::size_t table : tables) {
+        for (bool allow_dense : {true, false}) {
+          PointHash hash;
+          hash.configure(l, table, allow_dense);
+          for (int round = 0; round < 2; ++round) {  // the second after a clear()
+            hash.clear();
+            // Round 1 inserts every other point only: a smaller box, maybe another layout.
+            std::vector<std::uint32_t> inserted;
+            for (std::uint32_t i = 0; i < points.size(); ++i) {
+              if (round == 1 && i % 2 == 1) continue;
+              hash.insert(cells[i], i, {points[i].x(), points[i].y(), points[i].z(), 0});
+              inserted.push_back(i);
+            }
+            hash.seal();
+            CellRange inserted_box{cells[inserted[0]], cells[inserted[0]]};
+            for (std::uint32_t i : inserted) {
+              const Cell& c = cells[i];
+              inserted_box.lo = {std::min(inserted_box.lo.x, c.x), std::min(inserted_box.lo.y, c.y),
+                                 std::min(inserted_box.lo.z, c.z)};
+              inserted_box.hi = max_cell(inserted_box.hi, c);
+            }
+            const std::string where = "set " + std::to_string(set) + ", l = " + std::to_string(l) +
+                                      ", T = " + std::to_string(table) + ", round " +
+                                      std::to_string(round);
+            EXPECT_EQ(hash.dense(),
+                      allow_dense && inserted_box.count() <= static_cast<double>(table))
+                << where;
+            (hash.dense() ? dense_runs : hashed_runs) += 1;
+            for (const Cell& q : queries) {
+              std::vector<std::uint32_t> expected, found;
+              for (std::uint32_t i : inserted) {
+                if (cells[i] == q) expected.push_back(i);
+              }
+              hash.for_each_in_cell(q, [&](std::uint32_t id, const PointPayload& p) {
+                EXPECT_EQ(p.x, points[id].x()) << where;
+                found.push_back(id);
+              });
+              EXPECT_EQ(found, expected) << where << ", cell " << q.x << " " << q.y << " " << q.z;
+            }
+          }
+        }
+      }
+    }
+  }
+  EXPECT_GT(dense_runs, 20u);
+  EXPECT_GT(hashed_runs, 20u);
+}
+
 // 300 random boxes in [-3, 3]^3, most small, every 50th up to 4 wide.
 std::vector<Aabb> random_boxes(unsigned seed) {
   std::mt19937 g(seed);
@@ -476,6 +569,76 @@ TEST(CollisionBroadPhase, EqualsBruteForceOverTableAndCellSizes) {
       }
     }
   }
+}
+
+TEST(CollisionBroadPhase, DenseAndHashedLayoutsVisitTheSameCandidatesInTheSameOrder) {
+  // The dense layout changes where a cell's entries lie, not which or in what order: both
+  // broad phases must visit the same (vertex, tet) and tet-pair candidates in the same order,
+  // and detect() must give the same contacts, tet pairs and counters.
+  std::size_t dense_cases = 0, hashed_cases = 0;
+  for (const Scene& scene : broad_phase_scenes()) {
+    const std::vector<BodyState> bodies = scene.states();
+    std::size_t vertices = 0;
+    for (const BodyState& b : bodies) vertices += b.body->vertex_count();
+    for (std::size_t table : {std::size_t{7}, std::size_t{97}, next_prime(2 * vertices)}) {
+      for (double l : {0.1, 0.4, 1.6}) {
+        const std::string where =
+            scene.name + ", T = " + std::to_string(table) + ", l = " + std::to_string(l);
+        struct Run {
+          std::vector<std::array<std::uint32_t, 4>> vertex_visits, pair_visits;
+          std::size_t found = 0;
+          bool dense = false, pairs_dense = false;
+        };
+        const auto run = [&](CollisionDetector& detector) {
+          Run r;
+          r.found = detector.for_each_vertex_tet_candidate(
+              bodies, [&](std::uint32_t bt, std::uint32_t t, const Tet&, std::uint32_t bv,
+                          std::uint32_t v, const Vec3&) {
+                r.vertex_visits.push_back({bt, t, bv, v});
+              });
+          r.dense = detector.dense();
+          detector.for_each_tet_pair_candidate(
+              bodies, [&](std::uint32_t ba, std::uint32_t ta, std::uint32_t bb, std::uint32_t tb) {
+                r.pair_visits.push_back({ba, ta, bb, tb});
+              });
+          r.pairs_dense = detector.tet_pairs_dense();
+          detector.detect(bodies);
+          return r;
+        };
+        CollisionDetector dense({.cell_size = l, .table_size = table, .tet_pairs = true});
+        CollisionDetector hashed(
+            {.cell_size = l, .table_size = table, .tet_pairs = true, .dense_cells = false});
+        const Run a = run(dense), b = run(hashed);
+        EXPECT_FALSE(b.dense || b.pairs_dense) << where;
+        dense_cases += a.dense + a.pairs_dense;
+        hashed_cases += !a.dense + !a.pairs_dense;
+        ASSERT_GT(a.vertex_visits.size() + a.pair_visits.size(), 0u) << where;
+        EXPECT_EQ(a.vertex_visits, b.vertex_visits) << where;
+        EXPECT_EQ(a.pair_visits, b.pair_visits) << where;
+        EXPECT_EQ(a.found, b.found) << where;
+        const DetectionCounters& ca = dense.counters();
+        const DetectionCounters& cb = hashed.counters();
+        EXPECT_EQ(
+            std::tie(ca.vertex_candidates, ca.vertex_tests, ca.vertex_hits, ca.penetrating_points,
+                     ca.tet_candidates, ca.tet_exact_tests, ca.intersecting_tet_pairs),
+            std::tie(cb.vertex_candidates, cb.vertex_tests, cb.vertex_hits, cb.penetrating_points,
+                     cb.tet_candidates, cb.tet_exact_tests, cb.intersecting_tet_pairs))
+            << where;
+        ASSERT_EQ(dense.point_contacts().size(), hashed.point_contacts().size()) << where;
+        for (std::size_t i = 0; i < dense.point_contacts().size(); ++i) {
+          const PointContact& p = dense.point_contacts()[i];
+          const PointContact& q = hashed.point_contacts()[i];
+          EXPECT_EQ(std::tie(p.body_p, p.vertex, p.body_q, p.tet, p.weights),
+                    std::tie(q.body_p, q.vertex, q.body_q, q.tet, q.weights))
+              << where;
+        }
+        EXPECT_EQ(dense.tet_pairs(), hashed.tet_pairs()) << where;
+      }
+    }
+  }
+  // Both layouts ran in the dense detector (the box of cells fits some tables, not others).
+  EXPECT_GT(dense_cases, 3u);
+  EXPECT_GT(hashed_cases, 3u);
 }
 
 // ---- narrow phase ----------------------------------------------------------------------------
