@@ -1,8 +1,8 @@
 // Soft bodies in contact (problems/softbodies/): the contact force inside the network's force
 // evaluation conserves momentum through a collision of two free bodies, its Jacobian is the
 // documented linearization (against central differences of the force with the contact set
-// frozen), every integrator runs on a scene, the counters reach the run's JSON, and bad
-// parameters exit 2.
+// frozen), every integrator runs on a scene, the counters reach the run's JSON (the inverted-tet
+// points against a direct count), and bad parameters exit 2.
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
@@ -16,6 +16,8 @@
 #include "odestudy/analysis/collide.hpp"
 #include "odestudy/analysis/driver.hpp"
 #include "odestudy/collision/box_mesh.hpp"
+#include "odestudy/collision/narrow_phase.hpp"
+#include "odestudy/collision/predicates.hpp"
 #include "odestudy/integrators/registry.hpp"
 #include "odestudy/problems/softbodies/softbodies.hpp"
 
@@ -219,9 +221,10 @@ TEST(SoftBodies, RunJsonCarriesTheContactCounters) {
   ASSERT_EQ(o.code, 0) << o.err;
   const auto j = nlohmann::json::parse(o.out);
   const auto& w = j.at("work_counters");
-  for (const char* name : {"contact_candidate_pairs", "contact_tests", "contact_penetrating_points",
-                           "contact_border_points", "contact_unreached_points",
-                           "contact_detection_seconds", "contact_response_seconds"})
+  for (const char* name :
+       {"contact_candidate_pairs", "contact_tests", "contact_penetrating_points",
+        "contact_border_points", "contact_unreached_points", "contact_detection_seconds",
+        "contact_response_seconds", "contact_inverted_tet_points"})
     EXPECT_TRUE(w.contains(name)) << name;
   // Pressed 5 cm deep: every one of the 20 steps answers penetrating points.
   EXPECT_GE(w.at("contact_evaluations").get<double>(), 20.0);
@@ -229,6 +232,64 @@ TEST(SoftBodies, RunJsonCarriesTheContactCounters) {
   EXPECT_GT(w.at("contact_border_points").get<double>(), 0.0);
   EXPECT_GE(w.at("contact_tests").get<double>(), w.at("contact_penetrating_points").get<double>());
   EXPECT_GT(j.at("max_penetration").get<double>(), 0.02);
+}
+
+// The points whose tet of the other body is inverted, counted directly: for every vertex of a
+// body and every other body, the smallest tet of it that contains the vertex (the detector's
+// choice), counted when its orientation is not positive (exact orient3d, response.hpp).
+double direct_inverted_tet_points(const SoftBodies& s, const Vec& x) {
+  const auto& bodies = s.contact().bodies();
+  const auto position = [&](const BodyContact::Body& b, std::uint32_t v) {
+    return Vec3(x.segment<3>(3 * (b.first + static_cast<Index>(v))));
+  };
+  double count = 0;
+  for (const auto& p : bodies) {
+    for (const auto& q : bodies) {
+      if (&p == &q) continue;
+      for (std::uint32_t v = 0; v < p.mesh->vertex_count(); ++v) {
+        for (const auto& t : q.mesh->tets()) {
+          const Tet tet{position(q, t[0]), position(q, t[1]), position(q, t[2]), position(q, t[3])};
+          if (!point_in_tet(position(p, v), tet)) continue;
+          count += orient3d(tet[0], tet[1], tet[2], tet[3]) <= 0;
+          break;
+        }
+      }
+    }
+  }
+  return count;
+}
+
+TEST(SoftBodies, InvertedTetPointsCounterEqualsADirectCount) {
+  // The pressed block as set up (no tet inverted: the counter is 0, as the direct count), and
+  // with one body mirrored through its own mid-plane in z: it covers the same region, every
+  // one of its tets inverted, so the other body's points inside it are all in inverted tets.
+  for (std::uint32_t mirrored : {~0u, 0u, 1u}) {
+    const auto s = make_scene({"scene=press", "spacing=0.03", "response=consistent"});
+    const Vec y0 = s->initial_state();
+    Vec x = y0.head(s->dofs());
+    if (mirrored != ~0u) {
+      const auto& b = s->contact().bodies()[mirrored];
+      const Index n = static_cast<Index>(b.mesh->vertex_count());
+      double lo = HUGE_VAL, hi = -HUGE_VAL;
+      for (Index v = 0; v < n; ++v) {
+        lo = std::min(lo, x[3 * (b.first + v) + 2]);
+        hi = std::max(hi, x[3 * (b.first + v) + 2]);
+      }
+      for (Index v = 0; v < n; ++v) x[3 * (b.first + v) + 2] = lo + hi - x[3 * (b.first + v) + 2];
+    }
+    const double expected = direct_inverted_tet_points(*s, x);
+    if (mirrored == ~0u) {
+      EXPECT_EQ(expected, 0.0);
+    } else {
+      EXPECT_GT(expected, 0.0) << "body " << mirrored << " mirrored";
+    }
+    force(*s, x, y0.tail(s->dofs()));  // one counted evaluation
+    RunResult r;
+    r.work = s->work_counters();
+    ASSERT_EQ(s->work_counters().back().name, "contact_inverted_tet_points");
+    EXPECT_EQ(work(r, "contact_evaluations"), 1.0);
+    EXPECT_EQ(work(r, "contact_inverted_tet_points"), expected) << "body " << mirrored;
+  }
 }
 
 TEST(SoftBodies, BadParametersExitTwoNamingTheValue) {

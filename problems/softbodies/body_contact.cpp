@@ -46,6 +46,7 @@ void BodyContact::accumulate() const {
   totals_.unreached += static_cast<double>(r.unreached_points);
   totals_.detection_seconds += d.seconds;
   totals_.response_seconds += r.seconds;
+  totals_.inverted_tet_points += static_cast<double>(r.inverted_tet_points);
 }
 
 const PenaltyResponse& BodyContact::contacts_at(CRef x) const {
@@ -104,7 +105,8 @@ std::vector<WorkCounter> BodyContact::work_counters() const {
           {"contact_propagated_points", totals_.propagated},
           {"contact_unreached_points", totals_.unreached},
           {"contact_detection_seconds", totals_.detection_seconds},
-          {"contact_response_seconds", totals_.response_seconds}};
+          {"contact_response_seconds", totals_.response_seconds},
+          {"contact_inverted_tet_points", totals_.inverted_tet_points}};
 }
 
 }  // namespace odestudy

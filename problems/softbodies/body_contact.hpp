@@ -67,13 +67,15 @@ class BodyContact final : public ParticleForce {
 
   // contact_evaluations, contact_candidate_pairs, contact_tests, contact_penetrating_points,
   // contact_border_points, contact_propagated_points, contact_unreached_points,
-  // contact_detection_seconds, contact_response_seconds.
+  // contact_detection_seconds, contact_response_seconds, contact_inverted_tet_points (contacts
+  // in an inverted tet of Q: no force, response.hpp).
   std::vector<WorkCounter> work_counters() const;
 
  private:
   struct Totals {
     double evaluations = 0, candidates = 0, tests = 0, penetrating = 0, border = 0, propagated = 0,
            unreached = 0, detection_seconds = 0, response_seconds = 0;
+    double inverted_tet_points = 0;
   };
   void update(CRef x, bool count) const;
   void accumulate() const;  // adds the evaluation at x_ to the totals
