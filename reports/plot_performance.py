@@ -386,10 +386,12 @@ def collisions(doc, md, target):
 
     sizes = [1000, 3000, 10000, 30000, 100000, 300000]
     phases = [("broad_phase", "ours: spatial hash, vertices in tet boxes"),
+              ("broad_phase_hashed", "ours, cells always hashed (the layout before the dense one)"),
               ("broad_phase_brute", "brute force"),
               ("broad_phase_fcl_tree", "FCL dynamic AABB tree"),
               ("broad_phase_fcl_hash", "FCL spatial hashing"),
-              ("tet_pair_phase", "ours: tet pairs (boxes against boxes)")]
+              ("tet_pair_phase", "ours: tet pairs (boxes against boxes)"),
+              ("tet_pair_phase_hashed", "ours: tet pairs, cells always hashed")]
     md.append("bench/bench_collision.cpp (bench/README.md): one deformed body of n^3 cells split "
               "into six tets each, testing itself; ns a tet is the benchmark thread's CPU time "
               "over the tets (the `tets:` in a name is the nominal size; the body "
@@ -403,6 +405,13 @@ def collisions(doc, md, target):
         md.append(f"| {label} | " + " | ".join(fmt(e["ns_per_tet"]) if e else "-" for e in row)
                   + " |")
     md.append("")
+    copies = [(c, get(f"broad_phase_copies/copies:{c}")) for c in (1, 8, 64, 200)]
+    copies = [(c, e) for c, e in copies if e]
+    if copies:
+        md.append("The 1k body of the first row in copies side by side (the same work a tet, more "
+                  "memory in use), ns a tet: " +
+                  ", ".join(f"{c} {'copy' if c == 1 else 'copies'} {fmt(e['ns_per_tet'])}"
+                            for c, e in copies) + ".\n")
     ours = [(n, get(f"broad_phase/tets:{n}")) for n in sizes]
     ours = [(n, e) for n, e in ours if e]
     md.append("| per item | 1k | 20k |")
