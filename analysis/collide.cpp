@@ -380,6 +380,9 @@ CollideCut collide_cut(bool quick, const std::vector<std::string>& sets, const s
 
   std::map<std::pair<std::uint32_t, std::uint32_t>, CutPoint> points;
   const auto collect = [&](const SoftBodies& problem, std::optional<CutForce> CutPoint::*field) {
+    // Both responses on this state alone, as a trajectory starting there (no live contacts of
+    // the run: the consistent depths are the method's own, as a problem built on it has).
+    problem.contact().reset_history();
     for (const ContactForce& c : problem.contact().contacts_at(x).contacts()) {
       const Vec3 p = x.segment<3>(3 * problem.contact().particle(c.body_p, c.vertex));
       if (std::abs(p.y() - cut.plane_y) > cut.half_width) continue;

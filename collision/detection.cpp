@@ -5,6 +5,8 @@
 #include <string>
 #include <tuple>
 
+#include "odestudy/collision/predicates.hpp"
+
 namespace odestudy {
 
 bool excluded_vertex_tet(const TetBody& body, SelfSkip skip, std::uint32_t v, std::uint32_t t) {
@@ -108,19 +110,30 @@ void CollisionDetector::detect(std::span<const BodyState> bodies) {
         PointContact c{bv, v, bt, t, {}};
         if (!point_in_tet(p, tet, &c.weights)) return;
         ++counters_.vertex_hits;
+        // Here winding is the tet's own orientation sign; summed per vertex below.
+        c.winding = orient3d(tet[0], tet[1], tet[2], tet[3]) > 0 ? 1 : -1;
         contacts_.push_back(c);
       });
-  // One contact per (P, Q, vertex): the tet of smallest index.
+  // One contact per (P, Q, vertex): the tet of smallest index, with the signed count of all.
+  const auto same_point = [](const PointContact& a, const PointContact& b) {
+    return a.body_p == b.body_p && a.body_q == b.body_q && a.vertex == b.vertex;
+  };
   std::sort(contacts_.begin(), contacts_.end(), [](const PointContact& a, const PointContact& b) {
     return std::tie(a.body_p, a.body_q, a.vertex, a.tet) <
            std::tie(b.body_p, b.body_q, b.vertex, b.tet);
   });
-  contacts_.erase(std::unique(contacts_.begin(), contacts_.end(),
-                              [](const PointContact& a, const PointContact& b) {
-                                return a.body_p == b.body_p && a.body_q == b.body_q &&
-                                       a.vertex == b.vertex;
-                              }),
-                  contacts_.end());
+  std::size_t kept = 0;
+  for (std::size_t k = 0; k < contacts_.size(); ++kept) {
+    std::int32_t winding = 0;
+    std::size_t end = k;
+    for (; end < contacts_.size() && same_point(contacts_[end], contacts_[k]); ++end) {
+      winding += contacts_[end].winding;
+    }
+    contacts_[kept] = contacts_[k];
+    contacts_[kept].winding = winding;
+    k = end;
+  }
+  contacts_.resize(kept);
   counters_.penetrating_points = contacts_.size();
 
   if (settings_.tet_pairs) {

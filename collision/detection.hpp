@@ -13,8 +13,13 @@
 //      point of its body in Q.
 // A vertex is found in its one cell only, and a tet visits each cell once, so no candidate
 // pair is produced twice, whatever the table size or hash collisions. A vertex inside
-// several tets of Q (on a shared face) keeps the tet of smallest index, so the result does not
-// depend on the table size, the cell size or the visiting order.
+// several tets of Q (on a shared face, or where Q folds over itself) keeps the tet of smallest
+// index, so the result does not depend on the table size, the cell size or the visiting order. Its
+// `winding` is the signed number of the (closed, not excluded) tets of Q containing it: +1 for each
+// positively oriented tet, -1 for each inverted one (orient3d <= 0, exact). Inside Q's volume it is
+// >= 1 (2 on a face shared by two tets); where Q is folded, a point in one positive and one
+// inverted tet, it is 0: the inverted tet covers its region with the negative orientation, and
+// the point is outside Q's surface (its winding number about it is 0).
 //
 // Tet pairs (the notes' exact tet-tet test, optional): every tet's box is stored in the cell
 // of its lower corner (BoxPairHash, a cell as wide as the widest box, so that each
@@ -67,6 +72,7 @@ struct PointContact {
   std::uint32_t body_p = 0, vertex = 0;
   std::uint32_t body_q = 0, tet = 0;
   std::array<double, 4> weights{};
+  std::int32_t winding = 1;  // signed count of Q's tets containing the vertex (see above)
 };
 
 // Two intersecting tets, (body_a, tet_a) < (body_b, tet_b).

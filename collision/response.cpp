@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+#include <tuple>
 
 #include "odestudy/collision/predicates.hpp"
 
@@ -118,9 +119,14 @@ void PenaltyResponse::compute(std::span<const BodyState> bodies,
     const BodyState& q = bodies[p.body_q];
     ContactForce& c = contacts_[k];
     c = ContactForce{p.body_p, p.vertex, p.body_q, p.tet, q.body->tets()[p.tet], p.weights};
-    const auto& t = c.tet_vertices;
-    c.inverted = orient3d(vertex_position(q.x, t[0]), vertex_position(q.x, t[1]),
-                          vertex_position(q.x, t[2]), vertex_position(q.x, t[3])) <= 0;
+    // Not inside Q (response.hpp): consistent by the signed count, naive by the reported tet.
+    if (settings_.method == ResponseMethod::consistent) {
+      c.inverted = p.winding <= 0;
+    } else {
+      const auto& t = c.tet_vertices;
+      c.inverted = orient3d(vertex_position(q.x, t[0]), vertex_position(q.x, t[1]),
+                            vertex_position(q.x, t[2]), vertex_position(q.x, t[3])) <= 0;
+    }
   }
   counters_.penetrating_points = contacts_.size();
   if (scratch_.size() < bodies.size()) scratch_.resize(bodies.size());
@@ -155,6 +161,7 @@ void PenaltyResponse::compute(std::span<const BodyState> bodies,
     }
     begin = end;
   }
+  if (settings_.method == ResponseMethod::consistent) apply_lifetimes(bodies);
   for (ContactForce& c : contacts_) {
     if (c.inverted) {
       ++counters_.inverted_tet_points;
@@ -169,6 +176,93 @@ void PenaltyResponse::compute(std::span<const BodyState> bodies,
   }
   counters_.seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+namespace {
+template <class A, class B>
+bool key_less(const A& a, const B& b) {
+  return std::tie(a.body_p, a.body_q, a.vertex) < std::tie(b.body_p, b.body_q, b.vertex);
+}
+}  // namespace
+
+void PenaltyResponse::apply_lifetimes(std::span<const BodyState> bodies) {
+  // The depth of a live contact: along its direction, to the contact point moving with T.
+  const auto live_depth = [&](const Live& l) {
+    const BodyState& Q = bodies[l.body_q];
+    Vec3 a = Vec3::Zero();
+    for (int j = 0; j < 4; ++j) a += l.weights[j] * vertex_position(Q.x, l.tet_vertices[j]);
+    return l.depth0 + l.direction.dot(a - vertex_position(bodies[l.body_p].x, l.vertex));
+  };
+  std::size_t h = 0;
+  const std::size_t detected = contacts_.size();
+  depth0_.assign(detected, 0.0);
+  live_seen_.assign(live_.size(), 0);
+  for (std::size_t k = 0; k < detected; ++k) {
+    ContactForce& c = contacts_[k];
+    if (c.inverted) continue;  // not inside Q: a live contact goes on below, undetected
+    while (h < live_.size() && key_less(live_[h], c)) ++h;
+    if (h < live_.size() && !key_less(c, live_[h])) {
+      const Live& l = live_[h];
+      live_seen_[h] = 1;
+      const double d = live_depth(l);
+      if (d > 0.0) {
+        c.tet = l.tet;
+        c.tet_vertices = l.tet_vertices;
+        c.weights = l.weights;
+        c.direction = l.direction;
+        c.projector = c.direction * c.direction.transpose();
+        c.depth = d;
+        c.resolved = true;
+        depth0_[k] = l.depth0;
+        ++counters_.live_contacts;
+        continue;
+      }
+    }
+    if (!c.resolved) continue;  // unreached and not live: no force
+    c.began = true;
+    if (!fresh_) {
+      counters_.began_depth_max = std::max(counters_.began_depth_max, c.depth);
+      c.depth = 0.0;  // its force starts at zero
+    }
+    depth0_[k] = c.depth;  // p = sum b0_j q_j here: d = d0
+    ++counters_.began_contacts;
+  }
+  // Live contacts whose point the detector no longer reports inside Q: on while d > 0, so that
+  // the force ends at zero.
+  for (std::size_t m = 0; m < live_.size(); ++m) {
+    if (live_seen_[m]) continue;
+    const Live& l = live_[m];
+    const double d = live_depth(l);
+    if (!(d > 0.0)) continue;
+    ContactForce c{l.body_p, l.vertex, l.body_q, l.tet, l.tet_vertices, l.weights};
+    c.resolved = true;
+    c.depth = d;
+    c.direction = l.direction;
+    c.projector = c.direction * c.direction.transpose();
+    contacts_.push_back(c);
+    depth0_.push_back(l.depth0);
+    ++counters_.live_contacts;
+    ++counters_.undetected_live_contacts;
+  }
+}
+
+void PenaltyResponse::reset_history() {
+  live_.clear();
+  fresh_ = true;
+}
+
+void PenaltyResponse::commit() {
+  live_.clear();
+  fresh_ = false;
+  if (settings_.method != ResponseMethod::consistent) return;
+  for (std::size_t k = 0; k < contacts_.size(); ++k) {
+    const ContactForce& c = contacts_[k];
+    if (c.inverted || !c.resolved) continue;
+    live_.push_back(
+        {c.body_p, c.body_q, c.vertex, c.tet, c.tet_vertices, c.weights, c.direction, depth0_[k]});
+  }
+  std::sort(live_.begin(), live_.end(),
+            [](const Live& a, const Live& b) { return key_less(a, b); });
 }
 
 const Vec3& PenaltyResponse::normal_of(const BodyState& q, std::uint32_t body, std::uint32_t v) {

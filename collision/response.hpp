@@ -32,20 +32,52 @@
 //      only earlier layers, so the result does not depend on the order within a layer.
 // Points with no path of penetrating points to a border point (P wholly inside Q) are
 // counted as unreached and get no force: their depth is unknown, and none is invented.
-// A point whose tet of Q is inverted (orient3d <= 0 at the current positions, exact) is not
-// inside Q, with either method: an inverted tet covers its region with the negative
-// orientation (it adds -1 to the winding number of Q's surface there); where it is the only
-// tet (a sliver on a coarse surface crushed through, as the --quick pair makes them), Q's
-// surface is folded over the point and the point is outside Q's volume. Such a contact is
-// counted (inverted_tet_points), gets no force, and is a free point for the consistent
+// A point in an inverted tet of Q is not inside Q: an inverted tet covers its region with the
+// negative orientation (it adds -1 to the winding number of Q's surface there). Where it is the
+// only tet (a sliver on a coarse surface crushed through, as the --quick pair makes them), or
+// where it overlaps a positive one (Q folded, as the U's arms make them on impact), Q's surface
+// is folded over the point and the point is outside Q's volume. The consistent method takes a
+// point as inside only where the signed count of Q's tets containing it (the detector's
+// `winding`: +1 a positive tet, -1 an inverted one, orient3d exact) is >= 1; the naive one, as
+// before, where the tet the detector reports (the smallest index) is positive. Such a contact
+// is counted (inverted_tet_points), gets no force, and is a free point for the consistent
 // method's edges: otherwise its edges' crossings with the folded surface, far along nearly
-// tangent edges, give it a depth of centimetres a millimetre from the surface. The detector
-// reports one tet per point (the smallest index): a point also inside a positive tet whose
-// reported tet is inverted loses its force (a contact missed, none invented). A point exactly on
+// tangent edges, give it a depth of centimetres a millimetre from the surface, switched on in
+// one step when the point enters the fold (on the --quick U, 4.5 times the impact energy in one
+// step). The naive depth there is the distance to Q's surface, small and continuous, and the
+// naive method keeps its rule (its measured tunnelling on the slab is of that rule). A point
+// exactly on
 // Q's surface (x_i = p) has d = 0 and r = n_i. A direction that cancels (sum w n = 0) leaves the
 // point to the propagation, or unreached. On a planar contact every x_i and n_i lie on the plane,
 // so phase 3 gives each border point its distance to the plane and phase 4 carries it exactly: (p_i
 // - p) . n + d(p_i) is p's own distance. The depth is exact there up to round-off.
+//
+// Lifetime of a consistent contact (continuity along a trajectory). The consistent depth is not
+// continuous in the positions: a point that becomes resolved (a border path appears), that
+// enters Q where the crossings near it are excluded (self-contact: a point passing from its own
+// one-ring's tets into the next), or whose border crossings or propagation sources change (an
+// edge's free end enters Q), gets centimetres of depth in one step; a force switched on, or
+// stepped up, by k d0 in one step does work of order k d0^2 / 2 that the way out does not take
+// back, whatever the step (on the --quick U, up to 34 times the impact energy in one step). So
+// the consistent response keeps each contact (P, Q, vertex) over its lifetime, as a spring to
+// its contact point (the linearization below, now the force itself):
+//   - it begins when the point is resolved and has no live contact: r = the method's r(p),
+//     the reaction's tet T and weights b0 = p's tet and barycentric coordinates there, and
+//     d0 = 0 (its force starts at zero; a point entering through Q's surface is O(v h) deep
+//     there) except on the first evaluation of a trajectory, where d0 = the method's depth (a
+//     state that starts in contact, the pressed block, has the method's own depth);
+//   - while it lives, d = d0 + r . (sum_j b0_j q_j - p): the depth along the stored direction
+//     of the contact point that moves with T, with F_p = k max(d, 0) r and -b0_j F_p on T's
+//     vertices, the gradient of k max(d, 0)^2 / 2: a conservative force, so that velocity
+//     Verlet's energy error over a contact goes to 0 with h;
+//   - it ends when d <= 0 (no force; the point, if still resolved, begins anew), also after
+//     its point has left Q (no longer detected, or winding <= 0): such a contact is appended
+//     to the detector's, so that every force ends at zero.
+// Linear momentum is conserved (sum b0_j = 1); angular momentum only while p = sum b0_j q_j (at
+// the contact's beginning): its torque is (p - sum b0_j q_j) x F_p. A point unreached by the
+// propagation keeps its live contact. The contacts are read by every compute() and replaced
+// by commit() (the evaluations an integrator uses; an observation at other positions reads
+// them and leaves them); reset_history() starts a trajectory. The naive method has no memory.
 //
 // Self-contact (P = Q, when the body tests itself): the same, except that surface triangles
 // incident to the edge's endpoints (with SelfSkip::one_ring: with a vertex in their one-ring)
@@ -88,16 +120,17 @@ struct ResponseSettings {
 // One penetrating point p of body P in body Q and its penalty force.
 struct ContactForce {
   std::uint32_t body_p = 0, vertex = 0;         // p
-  std::uint32_t body_q = 0, tet = 0;            // the tet of Q containing p
+  std::uint32_t body_q = 0, tet = 0;            // the tet of Q containing p (consistent: T)
   std::array<std::uint32_t, 4> tet_vertices{};  // its vertices q_j
-  std::array<double, 4> weights{};              // b: p's barycentric coordinates in that tet
+  std::array<double, 4> weights{};              // b: p's barycentric coordinates (b0)
   bool resolved = false;                        // false: no depth (unreached), no force
-  bool inverted = false;                        // Q's tet is inverted: no penetration, no force
-  bool border = false;                          // consistent: a border point (phase 3)
-  double depth = 0.0;                           // d
-  Vec3 direction = Vec3::Zero();                // r (unit): the force's direction on p
-  Vec3 force = Vec3::Zero();                    // F_p = k max(d, 0) r; -b_j F_p on Q's vertex j
-  Mat3 projector = Mat3::Zero();                // A of the linearization
+  bool inverted = false;          // winding <= 0 (in an inverted tet of Q): not inside Q, no force
+  bool border = false;            // consistent: a border point (phase 3)
+  double depth = 0.0;             // d
+  Vec3 direction = Vec3::Zero();  // r (unit): the force's direction on p
+  bool began = false;             // consistent: the contact began here
+  Vec3 force = Vec3::Zero();      // F_p = k max(d, 0) r; -b_j F_p on Q's vertex j
+  Mat3 projector = Mat3::Zero();  // A of the linearization
 };
 
 // The five vertices of a contact's linearization and its blocks df_a/dx_b = -g_a g_b k A.
@@ -117,8 +150,12 @@ struct ResponseCounters {
   std::size_t propagated_points = 0;       // consistent: points with a depth from phase 4
   std::size_t unreached_points = 0;        // points left without depth (no force)
   std::size_t inverted_tet_points = 0;     // contacts in an inverted tet of Q (no force)
-  double max_depth = 0.0;                  // the deepest resolved penetration
-  double seconds = 0.0;                    // wall time of compute()
+  std::size_t began_contacts = 0;          // consistent: contacts that began here
+  std::size_t live_contacts = 0;           // consistent: contacts that live on from the last commit
+  std::size_t undetected_live_contacts = 0;  // of those, with p no longer detected inside Q
+  double began_depth_max = 0.0;              // the largest method's depth a beginning set to 0
+  double max_depth = 0.0;                    // the deepest resolved penetration
+  double seconds = 0.0;                      // wall time of compute()
 };
 
 class PenaltyResponse {
@@ -130,9 +167,15 @@ class PenaltyResponse {
   // bodies, in the same order, as given to its last detect()).
   void compute(std::span<const BodyState> bodies, const CollisionDetector& detector);
 
-  // In the order of the detector's point contacts.
+  // In the order of the detector's point contacts, then (consistent) the live contacts whose
+  // point the detector no longer reports inside Q.
   const std::vector<ContactForce>& contacts() const { return contacts_; }
   const ResponseCounters& counters() const { return counters_; }
+
+  // The live contacts of the last compute() become those the next compute() reads.
+  void commit();
+  // Forget the live contacts: the next compute() starts a trajectory (d0 = the method's d).
+  void reset_history();
 
   // forces[b] (3 per vertex of body b) += the contact forces on body b's vertices.
   void add_forces(std::span<const std::span<double>> forces) const;
@@ -156,8 +199,21 @@ class PenaltyResponse {
   const Vec3& normal_of(const BodyState& q, std::uint32_t body, std::uint32_t v);
   void insert_surface(const BodyState& q, const Aabb* region);
 
+  struct Live {  // a consistent contact over its lifetime
+    std::uint32_t body_p, body_q, vertex, tet;
+    std::array<std::uint32_t, 4> tet_vertices;
+    std::array<double, 4> weights;  // b0
+    Vec3 direction;                 // r
+    double depth0;                  // d0
+  };
+  void apply_lifetimes(std::span<const BodyState> bodies);
+
   ResponseSettings settings_;
   std::vector<ContactForce> contacts_;
+  std::vector<Live> live_;               // sorted by (body_p, body_q, vertex), as the contacts
+  std::vector<double> depth0_;           // per contact of the last compute(): its d0
+  std::vector<std::uint8_t> live_seen_;  // per live contact: its point was detected
+  bool fresh_ = true;                    // no commit since construction or reset_history()
   ResponseCounters counters_;
   std::vector<BodyScratch> scratch_;
   std::uint32_t pair_stamp_ = 0, call_stamp_ = 0;

@@ -732,6 +732,44 @@ TEST(CollisionResponse, APointInAnInvertedTetOfQIsNotInsideQ) {
   }
 }
 
+TEST(CollisionResponse, APointInAPositiveTetAndAnInvertedOneIsNotInsideQForConsistent) {
+  // Q folded over itself: the unit tet A = {0, 1, 2, 3} and a tet B = {0, 2, 1, 4} below
+  // their shared base at rest (apex (0.15, 0.25, -0.9)), its apex then pushed through the base
+  // to (0.15, 0.25, 0.9), outside P: B inverted, overlapping A. The corner (0.2, 0.2,
+  // 0.1) of the cube P lies in both: winding +1 - 1 = 0, outside Q's surface, so the consistent
+  // response gives it no force (as the U's arms fold tets on impact; it pushed such points with
+  // the depth of far crossings). The control, Q = A alone: winding 1, pushed. The naive
+  // response keeps its rule, the reported tet's orientation: A, positive, pushed in both.
+  for (bool folded : {true, false}) {
+    TetMeshData q{{0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1, 0.15, 0.25, -0.9}, {{0, 1, 2, 3}}};
+    if (folded) q.tets.push_back({0, 2, 1, 4});
+    std::vector<Body> bodies;
+    bodies.push_back(Body(q));
+    bodies[0].x[14] = 0.9;
+    bodies.push_back(box_body({1, 1, 1}, Vec3(0.2, 0.2, 0.1), Vec3(1.2, 1.2, 1.1)));
+    for (ResponseMethod method : {ResponseMethod::naive, ResponseMethod::consistent}) {
+      Contact c(bodies, method);
+      c.run();
+      ASSERT_EQ(c.detector.point_contacts().size(), 1u);
+      const PointContact& p = c.detector.point_contacts()[0];
+      EXPECT_EQ(p.winding, folded ? 0 : 1);
+      EXPECT_EQ(p.tet, 0u);  // the smallest index
+      const ContactForce& f = c.response.contacts()[0];
+      EXPECT_EQ(vertex_position(c.bodies[1].x, f.vertex), Vec3(0.2, 0.2, 0.1));
+      const bool outside = folded && method == ResponseMethod::consistent;
+      EXPECT_EQ(f.inverted, outside);
+      EXPECT_EQ(f.resolved, !outside);
+      EXPECT_EQ(c.response.counters().inverted_tet_points, outside ? 1u : 0u);
+      if (outside) {
+        EXPECT_EQ(f.force, Vec3::Zero());
+      } else {
+        EXPECT_GT(f.depth, 0.0);
+        EXPECT_GT(f.force.norm(), 0.0);
+      }
+    }
+  }
+}
+
 TEST(CollisionCounters, DetectionMatchesAHandCount) {
   // Q = the unit cube (6 tets), P = [0.25, 0.75]^2 x [0.8, 1.3] (6 tets), one cell of size
   // 10 for everything, a 7-bucket table.

@@ -212,6 +212,41 @@ TEST(SoftBodies, EveryIntegratorRunsOnThePressScene) {
   }
 }
 
+// The energy the consistent response creates on the U closing its arms (self-contact, the
+// --quick meshes, undamped): E(0.15 s) - E(0) over E(0) (E kinetic, springs and the contact
+// potential; E(0) is the impact energy, the arms' kinetic energy), velocity Verlet at h and
+// h/4. Each consistent contact is a spring along its stored direction over its lifetime
+// (collision/response.hpp), beginning and ending at zero force, so the contact force is minus
+// the gradient of sum k max(d, 0)^2 / 2 with that potential continuously differentiable; E is
+// then conserved up to velocity Verlet's error, O(h^2) at a fixed time (Hairer, Lubich, Wanner,
+// "Geometric Numerical Integration", 2006, IX.8: a symplectic method of order 2 keeps a
+// modified energy O(h^2) from E; the kinks at d = 0 make the potential C^1, which keeps the
+// force continuous and the local error of the order the smooth case has). A force that
+// switches on at a finite depth (the memoryless consistent depth, or a point in a fold of Q)
+// does work of order k d^2 / 2 in one step whatever h: the gain then does not fall with h
+// (before this test: 43.6 and 29.5 times the impact energy at these steps). Asserted: the
+// gain falls from h to h/4 by more than 4^1.5 = 8, an order above 1.5 (theory's is 2; the
+// step quantizes when each contact begins, which scatters the constant: measured 13.8, order
+// 1.89), and the naive response, whose closest-feature switches are such jumps, does not fall
+// by that factor.
+TEST(SoftBodies, ConsistentEnergyGainOnTheUFallsWithTheStepAtVerletsOrder) {
+  const auto gain = [](const char* response, long steps) {
+    const auto s = make_scene(
+        {"scene=self", std::string("response=") + response, "kd=0", "spacing=0.03", "speed=2"});
+    auto integrator = make_integrator("velocity-verlet");
+    const double e0 = *s->energy(s->initial_state());
+    const RunResult r = integrate(*s, *integrator, RunSpec{0.0, 0.15, steps});
+    EXPECT_EQ(r.status, RunStatus::ok) << r.message;
+    EXPECT_GT(work(r, "contact_penetrating_points"), 0.0);  // the arms meet
+    return (*s->energy(r.y_final) - e0) / e0;
+  };
+  const double coarse = gain("consistent", 740), fine = gain("consistent", 2960);
+  EXPECT_GT(std::abs(coarse), 8.0 * std::abs(fine)) << coarse << " at h, " << fine << " at h/4";
+  const double naive_coarse = gain("naive", 740), naive_fine = gain("naive", 2960);
+  EXPECT_LT(std::abs(naive_coarse), 8.0 * std::abs(naive_fine))
+      << naive_coarse << " at h, " << naive_fine << " at h/4";
+}
+
 TEST(SoftBodies, RunJsonCarriesTheContactCounters) {
   const CliOutcome o = run_cli(
       "run --problem softbodies --integrator symplectic-euler --set scene=press --set "

@@ -15,10 +15,23 @@ BodyContact::BodyContact(std::vector<Body> bodies, DetectionSettings detection,
   forces_.resize(bodies_.size());
 }
 
-void BodyContact::update(CRef x, bool count) const {
+void BodyContact::reset_history() const {
+  response_.reset_history();
+  committed_ = false;
+  valid_ = false;  // the cached evaluation read the old history
+}
+
+void BodyContact::update(CRef x, bool count, double t) const {
+  if (count && committed_ && t < t_committed_) reset_history();
+  const auto commit = [&] {
+    response_.commit();
+    committed_ = true;
+    t_committed_ = t;
+  };
   if (valid_ && x.size() == x_.size() && x == x_) {
-    // Detected for an observation first: counted when the integrator uses it.
+    // Detected for an observation first: counted and committed when the integrator uses it.
     if (count && !counted_) accumulate();
+    if (count) commit();
     return;
   }
   x_ = x;
@@ -30,7 +43,10 @@ void BodyContact::update(CRef x, bool count) const {
   response_.compute(states_, detector_);
   valid_ = true;
   counted_ = false;
-  if (count) accumulate();
+  if (count) {
+    accumulate();
+    commit();
+  }
 }
 
 void BodyContact::accumulate() const {
@@ -53,17 +69,17 @@ const PenaltyResponse& BodyContact::contacts_at(CRef x) const {
   return response_;
 }
 
-void BodyContact::add_force(double /*t*/, CRef x, CRef /*v*/, VRef f) const {
-  update(x, true);
+void BodyContact::add_force(double t, CRef x, CRef /*v*/, VRef f) const {
+  update(x, true, t);
   for (std::size_t b = 0; b < bodies_.size(); ++b)
     forces_[b] =
         std::span<double>(f.data() + 3 * bodies_[b].first, 3 * bodies_[b].mesh->vertex_count());
   response_.add_forces(forces_);
 }
 
-void BodyContact::add_jacobian_blocks(double /*t*/, CRef x, CRef /*v*/, Stiffness /*kind*/,
+void BodyContact::add_jacobian_blocks(double t, CRef x, CRef /*v*/, Stiffness /*kind*/,
                                       ParticleBlocks& blocks) const {
-  update(x, true);
+  update(x, true, t);
   const Mat3 zero = Mat3::Zero();
   for (const ContactForce& c : response_.contacts()) {
     const ContactLinearization l = response_.linearization(c);
@@ -72,9 +88,9 @@ void BodyContact::add_jacobian_blocks(double /*t*/, CRef x, CRef /*v*/, Stiffnes
   }
 }
 
-void BodyContact::add_stiffness_product(double /*t*/, CRef x, CRef /*v*/, Stiffness /*kind*/,
-                                        CRef p, VRef out) const {
-  update(x, true);
+void BodyContact::add_stiffness_product(double t, CRef x, CRef /*v*/, Stiffness /*kind*/, CRef p,
+                                        VRef out) const {
+  update(x, true, t);
   for (const ContactForce& c : response_.contacts()) {
     if (!c.resolved || c.depth <= 0.0) continue;
     const ContactLinearization l = response_.linearization(c);

@@ -18,13 +18,21 @@
 // CVODE's GMRES) the full linearization. Both are symmetric and negative semi-definite.
 //
 // Potential: k max(d, 0)^2 / 2 summed over the resolved contacts at x, as for a rigid
-// obstacle; the penalty force is not its gradient in general (d is not a smooth function of
-// the positions), which the energy measurements show.
+// obstacle. The naive force is not its gradient in general (d is not a smooth function of the
+// positions); the consistent one is, over each contact's lifetime (response.hpp), which the
+// energy measurements show.
 //
 // One evaluation's contacts are kept with a copy of its positions: the Jacobian, the product
-// and the potential at the same positions reuse them. Work counters sum over the detections
-// the integrator uses (for a force, a Jacobian or a product), each once, not those made only
-// for an energy or a depth.
+// and the potential at the same positions reuse them.
+//
+// History (response.hpp, "Continuity along a trajectory"): each evaluation the integrator uses
+// (a force, a Jacobian or a product) commits its live contacts, which the next evaluation
+// reads; observations (contacts_at, potential) read them and commit nothing. The history is
+// forgotten by reset_history() (SoftBodies::initial_state() calls it: a trajectory starts there)
+// and when an integrator's evaluation comes at an earlier time than the last commit (a new run
+// from a state not from initial_state(), or an adaptive method retrying a rejected step). Work
+// counters sum over the detections the integrator uses (for a force, a Jacobian or a product), each
+// once, not those made only for an energy or a depth.
 #pragma once
 
 #include <memory>
@@ -60,6 +68,8 @@ class BodyContact final : public ParticleForce {
   // The detection and the response at positions x (not counted as work).
   const PenaltyResponse& contacts_at(CRef x) const;
   const CollisionDetector& detector() const { return detector_; }
+  // Forget the contacts' history: the next evaluation starts a trajectory.
+  void reset_history() const;
   // The network's particle of vertex v of body b.
   Eigen::Index particle(std::uint32_t b, std::uint32_t v) const {
     return bodies_[b].first + static_cast<Eigen::Index>(v);
@@ -75,7 +85,8 @@ class BodyContact final : public ParticleForce {
     double evaluations = 0, candidates = 0, tests = 0, penetrating = 0, border = 0, propagated = 0,
            unreached = 0, detection_seconds = 0, response_seconds = 0;
   };
-  void update(CRef x, bool count) const;
+  // The evaluation at x; count: one the integrator uses at time t (counted and committed).
+  void update(CRef x, bool count, double t = 0.0) const;
   void accumulate() const;  // adds the evaluation at x_ to the totals
 
   std::vector<Body> bodies_;
@@ -86,7 +97,9 @@ class BodyContact final : public ParticleForce {
   mutable std::vector<std::span<double>> forces_;
   mutable Vec x_;
   mutable bool valid_ = false;
-  mutable bool counted_ = false;  // the evaluation at x_ is in the totals
+  mutable bool counted_ = false;    // the evaluation at x_ is in the totals
+  mutable bool committed_ = false;  // a commit since the last reset, at time t_committed_
+  mutable double t_committed_ = 0.0;
   mutable Totals totals_;
 };
 

@@ -298,6 +298,11 @@ SoftBodies::SoftBodies(const Parameters& p, Scene scene)
   add_particle_force(contact);
 }
 
+Vec SoftBodies::initial_state() const {
+  contact_->reset_history();
+  return SpringNetwork::initial_state();
+}
+
 std::optional<double> SoftBodies::penetration(CRef y) const {
   return contact_->contacts_at(y.head(dofs())).counters().max_depth;
 }

@@ -66,6 +66,9 @@ class SoftBodies final : public SpringNetwork {
   // The body of each particle's range: body b's vertex v is particle contact().particle(b, v).
   std::size_t bodies() const { return contact_->bodies().size(); }
 
+  // The network's initial state; a trajectory starts there, so the contacts' history
+  // (body_contact.hpp) is forgotten.
+  Vec initial_state() const override;
   // The deepest resolved contact depth at y (0 when nothing penetrates).
   std::optional<double> penetration(CRef y) const override;
   // Half the thinnest body's smallest extent: deeper, a point has passed the middle of a thin
