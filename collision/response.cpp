@@ -214,18 +214,12 @@ void PenaltyResponse::apply_lifetimes(std::span<const BodyState> bodies) {
         c.depth = d;
         c.resolved = true;
         depth0_[k] = l.depth0;
-        ++counters_.live_contacts;
         continue;
       }
     }
-    if (!c.resolved) continue;  // unreached and not live: no force
-    c.began = true;
-    if (!fresh_) {
-      counters_.began_depth_max = std::max(counters_.began_depth_max, c.depth);
-      c.depth = 0.0;  // its force starts at zero
-    }
-    depth0_[k] = c.depth;  // p = sum b0_j q_j here: d = d0
-    ++counters_.began_contacts;
+    if (!c.resolved) continue;   // unreached and not live: no force
+    if (!fresh_) c.depth = 0.0;  // it begins: its force starts at zero
+    depth0_[k] = c.depth;        // p = sum b0_j q_j here: d = d0
   }
   // Live contacts whose point the detector no longer reports inside Q: on while d > 0, so that
   // the force ends at zero.
@@ -241,8 +235,6 @@ void PenaltyResponse::apply_lifetimes(std::span<const BodyState> bodies) {
     c.projector = c.direction * c.direction.transpose();
     contacts_.push_back(c);
     depth0_.push_back(l.depth0);
-    ++counters_.live_contacts;
-    ++counters_.undetected_live_contacts;
   }
 }
 

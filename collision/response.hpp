@@ -128,7 +128,6 @@ struct ContactForce {
   bool border = false;            // consistent: a border point (phase 3)
   double depth = 0.0;             // d
   Vec3 direction = Vec3::Zero();  // r (unit): the force's direction on p
-  bool began = false;             // consistent: the contact began here
   Vec3 force = Vec3::Zero();      // F_p = k max(d, 0) r; -b_j F_p on Q's vertex j
   Mat3 projector = Mat3::Zero();  // A of the linearization
 };
@@ -150,12 +149,8 @@ struct ResponseCounters {
   std::size_t propagated_points = 0;       // consistent: points with a depth from phase 4
   std::size_t unreached_points = 0;        // points left without depth (no force)
   std::size_t inverted_tet_points = 0;     // contacts in an inverted tet of Q (no force)
-  std::size_t began_contacts = 0;          // consistent: contacts that began here
-  std::size_t live_contacts = 0;           // consistent: contacts that live on from the last commit
-  std::size_t undetected_live_contacts = 0;  // of those, with p no longer detected inside Q
-  double began_depth_max = 0.0;              // the largest method's depth a beginning set to 0
-  double max_depth = 0.0;                    // the deepest resolved penetration
-  double seconds = 0.0;                      // wall time of compute()
+  double max_depth = 0.0;                  // the deepest resolved penetration
+  double seconds = 0.0;                    // wall time of compute()
 };
 
 class PenaltyResponse {
