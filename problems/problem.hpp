@@ -163,6 +163,13 @@ class MechanicalSystem {
   // override it. Not counted as a Jacobian evaluation.
   virtual void apply_stiffness(double t, CRef x, CRef v, Stiffness kind, CRef p, VRef out) const;
 
+  // The potential U(x) of the conservative forces, when the force has the form
+  //   f(t, x, v) = -grad U(x) + D(x) v,   D = df/dv symmetric (negative semi-definite),
+  // independent of v and t, and K of kind `spring` is -Hess U: what the stage Newton's
+  // incremental potential needs (integrators/stage_newton.hpp). nullopt when the force has
+  // no such form. Not counted as a force evaluation.
+  virtual std::optional<double> potential(CRef /*x*/) const { return std::nullopt; }
+
   // Position constraints (distance links, pins, obstacles) for projection methods, or null.
   virtual const Constraints* constraints() const { return nullptr; }
 

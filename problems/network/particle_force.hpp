@@ -50,6 +50,9 @@ class ParticleForce {
   // The potential whose negative gradient the force is (0 for a force without one), a term of
   // the network's energy.
   virtual double potential(CRef x) const = 0;
+  // Is g = -grad potential + D v with D = dg/dv symmetric and independent of v and t (what
+  // MechanicalSystem::potential() requires)? False unless a force says so.
+  virtual bool gradient_of_potential() const { return false; }
   // Does g depend on v?
   virtual bool velocity_dependent() const = 0;
 };
@@ -106,6 +109,7 @@ class TargetSpring final : public ParticleForce {
     if (!particle_) return 0.0;
     return 0.5 * ks_ * (x.segment<3>(3 * *particle_) - target_).squaredNorm();
   }
+  bool gradient_of_potential() const override { return true; }
   bool velocity_dependent() const override { return kd_ > 0.0; }
 
  private:

@@ -492,6 +492,11 @@ std::optional<double> SpringNetwork::energy(CRef y) const {
     for (Eigen::Index p = 0; p < particles(); ++p)
       e += 0.5 * d_.masses[p] * v.segment<3>(3 * p).squaredNorm();
   }
+  return e + potential_energy(x);
+}
+
+double SpringNetwork::potential_energy(CRef x) const {
+  double e = 0.0;
   for (const NetworkSpring& s : d_.springs)
     e += spring_potential(s.spring, x.segment<3>(3 * s.i), x.segment<3>(3 * s.j));
   e += 0.5 * d_.anchor_ks * (x - d_.rest_positions).squaredNorm();
@@ -503,6 +508,14 @@ std::optional<double> SpringNetwork::energy(CRef y) const {
   }
   for (const auto& force : particle_forces_) e += force->potential(x);
   return e;
+}
+
+std::optional<double> SpringNetwork::potential(CRef x) const {
+  // The springs' dampers, anchors, gravity and the penalty contact have the form
+  // -grad U + D(x) v; a particle force only when it says so.
+  for (const auto& force : particle_forces_)
+    if (!force->gradient_of_potential()) return std::nullopt;
+  return potential_energy(x);
 }
 
 std::optional<Vec> SpringNetwork::momentum(CRef y) const {

@@ -113,6 +113,9 @@ class SpringNetwork : public MechanicalProblem {
   bool velocity_dependent() const override;
   bool has_force_jacobians() const override { return true; }
   void apply_stiffness(double t, CRef x, CRef v, Stiffness kind, CRef p, VRef out) const override;
+  // Springs + anchors + gravity + contact + the particle forces' potentials, the potential
+  // part of energy(); nullopt when a particle force is not the gradient of its potential.
+  std::optional<double> potential(CRef x) const override;
   const Constraints* constraints() const override { return &constraints_; }
 
   // Adds a further force on single particles (see particle_force.hpp), evaluated after the
@@ -157,6 +160,9 @@ class SpringNetwork : public MechanicalProblem {
   void pack_springs();
   // Do anchors or contact act (the per-particle terms of the kernels)?
   bool particle_terms() const { return d_.anchor_ks != 0.0 || d_.obstacle.active(); }
+
+  // potential() without the check of the particle forces.
+  double potential_energy(CRef x) const;
 
   // The diagonal block of particle p from anchors and contact; false if it is zero.
   bool particle_stiffness(Eigen::Index p, CRef x, Stiffness kind, Mat3& B) const;
