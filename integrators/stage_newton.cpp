@@ -12,16 +12,19 @@ namespace odestudy {
 std::vector<ParameterSpec> StageNewton::options() {
   return {ParameterSpec::positive("newton_tol", 1e-10,
                                   "Newton converged when |dz|_inf <= tol (1 + |z|_inf)"),
-          ParameterSpec::integer("newton_max", 20, 1, 1000, "Newton iteration cap per step"),
+          ParameterSpec::integer("newton_max", 100, 1, 1000, "Newton iteration cap per step"),
           ParameterSpec::choice("jacobian", {"auto", "finite-difference"}, 0,
                                 "auto: analytic when the problem has one"),
           ParameterSpec::choice("newton_system", {"auto", "full"}, 0,
                                 "auto: the velocity block (M - theta h D - theta^2 h^2 K) dv = "
                                 "-M g_v - theta h K g_x on mechanical problems with K and D; "
                                 "full: always the 2n system (I - theta h J) dz = -G"),
-          ParameterSpec::choice("newton_line_search", {"armijo", "none"}, 1,
-                                "armijo: backtrack until |S G|^2 decreases sufficiently; "
-                                "none: plain Newton, every full step taken"),
+          ParameterSpec::choice(
+              "newton_line_search", {"auto", "potential", "armijo", "none"}, 0,
+              "potential: descent on the incremental potential with a definite Hessian "
+              "(mechanical problems with a potential); auto: potential where the problem has "
+              "one, else none; armijo: backtrack until |S G|^2 decreases sufficiently; none: "
+              "plain Newton, every full step taken"),
           ParameterSpec::choice("newton_predictor", {"old-state", "extrapolate"}, 0,
                                 "the first iterate: old-state z = y_k (its first Newton step is "
                                 "the linearized step); extrapolate z = y_k + (h / h_{k-1}) "
@@ -40,7 +43,38 @@ StageNewton::StageNewton(const Parameters& o)
       finite_differences_(o.choice("jacobian") == "finite-difference"),
       full_system_(o.choice("newton_system") == "full"),
       line_search_(o.choice("newton_line_search") == "armijo"),
+      globalization_(o.choice("newton_line_search") == "potential" ? Globalization::potential
+                     : o.choice("newton_line_search") == "auto"    ? Globalization::automatic
+                     : line_search_                                ? Globalization::merit
+                                                                   : Globalization::none),
       block_lu_(std::make_unique<SparseLuOfBlock>()) {}
+
+namespace {
+
+// Can p take the incremental potential's descent: a MechanicalProblem (y = [x; v]) with
+// force Jacobians and a potential, and the velocity block solved?
+std::optional<std::string> potential_unavailable(const Problem& p, bool full_system,
+                                                 bool finite_differences) {
+  const MechanicalSystem* m = p.mechanical();
+  if (m == nullptr || dynamic_cast<const MechanicalProblem*>(&p) == nullptr ||
+      !m->has_force_jacobians())
+    return "newton_line_search=potential needs a mechanical problem (y = [x; v]) with force "
+           "Jacobians";
+  if (full_system || finite_differences)
+    return "newton_line_search=potential needs the velocity block (newton_system=auto, "
+           "jacobian=auto)";
+  if (!m->potential(p.initial_state().head(m->dofs())))
+    return "newton_line_search=potential needs a force of the form -grad U(x) + D(x) v; this "
+           "problem has no potential";
+  return std::nullopt;
+}
+
+}  // namespace
+
+std::optional<std::string> StageNewton::not_applicable(const Problem& p) const {
+  if (globalization_ != Globalization::potential) return std::nullopt;
+  return potential_unavailable(p, full_system_, finite_differences_);
+}
 
 void StageNewton::init(const Problem& p, Eigen::Index n) {
   for (Vec* v : {&u_, &fu_, &g_, &dz_, &fd_u_, &fd_f_, &trial_}) v->resize(n);
@@ -62,6 +96,15 @@ void StageNewton::init(const Problem& p, Eigen::Index n) {
     k_g_.resize(unknowns);
     K_ = SpMat();
     D_ = SpMat();
+  }
+  potential_ =
+      velocity_block_ &&
+      (globalization_ == Globalization::potential || globalization_ == Globalization::automatic) &&
+      !potential_unavailable(p, full_system_, finite_differences_);
+  if (potential_) {
+    for (Vec* v : {&w_, &grad_, &dw_, &w_trial_, &w_probe_, &d_w_}) v->resize(unknowns);
+    K_definite_ = SpMat();
+    A_definite_ = ImplicitSystemMatrix();
   }
   dense_ = unknowns <= kDenseLimit;
   if (dense_) {
@@ -168,6 +211,73 @@ StepStatus StageNewton::solve_velocity_block(const MechanicalSystem& m, double t
   return StepStatus::ok;
 }
 
+double StageNewton::incremental_potential(const MechanicalSystem& m, CRef x, CRef v, double s,
+                                          CRef w, double* noise) {
+  // fixed DOFs: mass 0 and w = x there, so neither the inertia nor the damper term sees them
+  d_w_ = w - x - s * v;
+  const double inertia = 0.5 * mass_.dot(d_w_.cwiseProduct(d_w_)) / (s * s);
+  d_w_ = w - x;
+  k_g_.noalias() = D_ * d_w_;
+  const double dissipation = -0.5 * d_w_.dot(k_g_) / s;
+  const double u = m.potential(w).value_or(std::numeric_limits<double>::quiet_NaN());
+  // The rounding error of sums over the DOFs: at most dofs eps times the sum of the terms'
+  // magnitudes (to first order; N. J. Higham, "Accuracy and Stability of Numerical
+  // Algorithms", 2nd ed., SIAM 2002, sec. 4.2), the terms' sums standing in for them.
+  if (noise != nullptr)
+    *noise = static_cast<double>(x.size()) * std::numeric_limits<double>::epsilon() *
+             (std::abs(inertia) + std::abs(u) + std::abs(dissipation));
+  return inertia + u + dissipation;
+}
+
+void StageNewton::potential_gradient(CRef x, CRef v, double s) {
+  // s^2 grad E(w) = M (w - x - s v) - s^2 f(w, (w - x) / s), and f is linear in v with D at
+  // w: f(w, (w - x) / s) = M a_u + D ((w - x) / s - v_u), a_u = M^-1 f(u) the iterate's.
+  const Eigen::Index n = x.size();
+  const auto v_u = u_.tail(n);
+  const auto a_u = fu_.tail(n);
+  d_w_ = w_ - x - s * v_u;
+  grad_.noalias() = D_ * d_w_;
+  grad_ = (mass_.array() > 0.0)
+              .select((mass_.cwiseProduct(w_ - x - s * v) - (s * s) * mass_.cwiseProduct(a_u) -
+                       s * grad_) /
+                          (s * s),
+                      0.0);
+}
+
+StepStatus StageNewton::definite_direction(const MechanicalSystem& m, double ts, double s, long it,
+                                           StepStats& stats) {
+  const Eigen::Index n = m.dofs();
+  m.force_jacobians(ts, u_.head(n), u_.tail(n), &K_definite_, nullptr, Stiffness::spring_definite);
+  if (!A_definite_.built() || !A_definite_.patterns_unchanged(K_definite_, &D_)) {
+    K_definite_.makeCompressed();
+    A_definite_.build(K_definite_, &D_, m.inverse_mass());
+    cholesky_.analyze(A_definite_.matrix());
+  }
+  A_definite_.fill(s, K_definite_, &D_);  // M - s D - s^2 K_definite, fixed DOFs: identity
+  ++stats.linear_solves;
+  ++stats.factorizations;
+  if (!cholesky_.factorize(A_definite_.matrix())) {
+    stats.message = fmt::format(
+        "Newton iteration {}: M - {:g} D - {:g} K_definite is not positive definite (column {})",
+        it, s, s * s, cholesky_.failed_column());
+    return StepStatus::linear_solve_failed;
+  }
+  b_v_ = (mass_.array() > 0.0).select(-(s * s) * grad_, 0.0);
+  cholesky_.solve(b_v_, dw_);
+  dw_ = (mass_.array() > 0.0).select(dw_, 0.0);
+  return StepStatus::ok;
+}
+
+void StageNewton::state_of_stage(CRef x, CRef v, double s, double theta, CRef w, Vec& z) const {
+  const Eigen::Index n = x.size();
+  for (Eigen::Index i = 0; i < n; ++i) {
+    if (!(mass_[i] > 0.0)) continue;  // fixed: z keeps x and v there
+    const double v_u = (w[i] - x[i]) / s;
+    z[i] = x[i] + (w[i] - x[i]) / theta;
+    z[n + i] = v[i] + (v_u - v[i]) / theta;
+  }
+}
+
 double StageNewton::residual(const Problem& p, double ts, double h, double theta, const Vec& y,
                              const Vec& z) {
   u_ = y + theta * (z - y);  // stage value u = y + theta (z - y)
@@ -206,6 +316,75 @@ StepStatus StageNewton::solve(const Problem& p, double t, double h, double theta
     if (step <= tol_ * (1.0 + trial_.lpNorm<Eigen::Infinity>())) {
       z = trial_;
       return StepStatus::ok;
+    }
+    if (potential_) {
+      // The full Newton step if it descends E by Armijo's fraction, else the definite
+      // direction, backtracked on E; both on the E of this iterate (D frozen at u).
+      const MechanicalSystem& m = *p.mechanical();
+      const Eigen::Index n = m.dofs();
+      const auto x = y.head(n);
+      const auto v = y.tail(n);
+      const double s = theta * h;
+      w_ = u_.head(n);
+      potential_gradient(x, v, s);
+      double noise = 0.0;  // E's rounding error: a decrease below it cannot be seen
+      const double e_0 = incremental_potential(m, x, v, s, w_, &noise);
+      w_trial_ = x + theta * (trial_.head(n) - x);  // the stage position of z + dz
+      dw_ = w_trial_ - w_;
+      double slope = grad_.dot(dw_);
+      if (slope < 0.0 && (-slope <= noise ||
+                          incremental_potential(m, x, v, s, w_trial_) <= e_0 + kArmijo * slope)) {
+        phi = residual(p, ts, h, theta, y, trial_);
+        z = trial_;
+        continue;
+      }
+      ++stats.line_search_backtracks;  // the full Newton step rejected
+      const StepStatus definite = definite_direction(m, ts, s, it, stats);
+      if (definite != StepStatus::ok) return definite;
+      slope = grad_.dot(dw_);  // -s^2 grad^T A^-1 grad < 0
+      double alpha = 1.0;
+      double e_alpha = e_0;
+      for (;;) {
+        w_trial_ = w_ + alpha * dw_;
+        if (-slope <= noise) break;  // a decrease E cannot resolve: the full step
+        const double e = incremental_potential(m, x, v, s, w_trial_);
+        e_alpha = e;
+        if (e <= e_0 + kArmijo * alpha * slope) break;  // NaN: cut
+        ++stats.line_search_backtracks;
+        // The minimizer of the quadratic through E(0), E'(0) = slope and E(alpha), in
+        // [alpha / 10, alpha / 2]; a non-finite trial takes the smallest cut.
+        const double curvature = e - e_0 - slope * alpha;
+        const double minimizer =
+            std::isfinite(e) ? -slope * alpha * alpha / (2.0 * curvature) : 0.0;
+        alpha = std::clamp(minimizer, 0.1 * alpha, 0.5 * alpha);
+        if (alpha < kAlphaMin) {
+          stats.message = fmt::format(
+              "Newton iteration {}: the line search on the incremental potential stalled "
+              "(step length below {:g}): |G(z)|_inf = {:.3e}, |dz|_inf = {:.3e} exceeds "
+              "newton_tol (1 + |z|_inf) = {:.3e}",
+              it, kAlphaMin, g_.lpNorm<Eigen::Infinity>(), step,
+              tol_ * (1.0 + z.lpNorm<Eigen::Infinity>()));
+          return StepStatus::nonlinear_solve_failed;
+        }
+      }
+      // The full step accepted: E may fall further along dw, since the clamped Hessian
+      // overestimates the curvature where compressed springs make E's own negative; double
+      // alpha while E decreases and Armijo holds (only potential evaluations).
+      constexpr int kMaxExpansions = 30;
+      bool expanding = alpha == 1.0 && -slope > noise;
+      for (int j = 0; expanding && j < kMaxExpansions; ++j) {
+        w_probe_ = w_ + (2.0 * alpha) * dw_;
+        const double e = incremental_potential(m, x, v, s, w_probe_);
+        expanding = e < e_alpha && e <= e_0 + kArmijo * 2.0 * alpha * slope;
+        if (expanding) {
+          alpha *= 2.0;
+          e_alpha = e;
+          w_trial_ = w_probe_;
+        }
+      }
+      state_of_stage(x, v, s, theta, w_trial_, z);
+      phi = residual(p, ts, h, theta, y, z);
+      continue;
     }
     // Backtracking from the full step until phi decreases sufficiently (plain Newton: the
     // full step); the trial's residual is the next iteration's.

@@ -9,7 +9,60 @@
 // else sparse (Eigen::SparseLU) with its symbolic analysis done once per sparsity pattern.
 // Converged when |dz|_inf <= tol (1 + |z|_inf), dz the full Newton step.
 //
-// Globalization: a backtracking line search (Armijo) on the merit function
+// Globalization (newton_line_search). `auto` (the default) is `potential` on problems that
+// have a potential (MechanicalSystem::potential: the spring networks, cloth and soft body
+// without body contact) and `none` on the others (the rotating field, the exponential decay,
+// the damped spring, jacobian=finite-difference, newton_system=full, soft bodies in contact:
+// today's plain Newton); `potential` asked for where it cannot run is refused.
+//
+// potential: descent on the incremental potential. With s = theta h, u = [w; v_u] the stage
+// value and G = [g_x; g_v], g_x = 0 gives v_u = (w - x) / s, and g_v = 0 then reads
+//
+//   M (w - x - s v) / s^2 = f(w, (w - x) / s):
+//
+// the stage equation of both methods is an implicit Euler step of length s for w. For a force
+// f(x, v) = -grad U(x) + D(x) v (D = df/dv symmetric, negative semi-definite: the dampers
+// along the springs, the drag of a held particle) and D frozen at the iterate's w_k,
+//
+//   E_k(w) = |w - x - s v|_M^2 / (2 s^2) + U(w) - (w - x)^T D(w_k) (w - x) / (2 s)
+//
+// has grad E_k(w_k) = M (w_k - x - s v) / s^2 - f(w_k, (w_k - x) / s), the stage equation's
+// residual at w_k (exactly: f is linear in v), and, at an iterate with g_x = 0,
+// M g_v = h grad E_k. Its Hessian (M - s D - s^2 K_spring) / s^2 is indefinite where springs
+// are compressed; H = (M - s D - s^2 K_definite) / s^2 with the compressed springs' transverse
+// terms clamped (Stiffness::spring_definite) is symmetric positive definite, so
+// dw = -H^-1 grad E_k = -s^2 A^-1 grad E_k (A = M - s D - s^2 K_definite, CHOLMOD's Cholesky,
+// sparse_cholesky.hpp) descends E_k: grad E_k . dw = -s^2 grad^T A^-1 grad < 0. Each iteration:
+//   1. the full Newton step dz of the true G (the velocity block with the exact K, as plain
+//      Newton) and today's stopping test on it, unchanged: converged when |dz|_inf <= tol
+//      (1 + |z|_inf), so the result is a root of the actual stage equation, not of the
+//      modified one;
+//   2. that step is taken if it descends E_k by Armijo's fraction, E_k(w + dw_N) <= E_k(w) +
+//      c grad E_k . dw_N with grad E_k . dw_N < 0 (dw_N = theta dx_N): where every full step
+//      passes, the iterates are plain Newton's bit for bit; a descent step whose predicted
+//      decrease -grad E_k . dw_N is below E's rounding error (dofs x eps x the magnitude of
+//      its terms: near the root, where E cannot see the step) is taken as well;
+//   3. otherwise (one backtrack counted) the direction dw above (one Cholesky factorization,
+//      counted in `factorizations`), backtracked from alpha = 1 until E_k(w + alpha dw) <=
+//      E_k(w) + c alpha grad E_k . dw (quadratic interpolation in [alpha/10, alpha/2], each
+//      rejection a backtrack; a failure below alpha = 1e-8; alpha = 1 when the predicted
+//      decrease is below E's rounding error), and the new iterate is the state
+//      whose stage position is w + alpha dw and whose g_x is 0 (v_u = (w - x) / s; fixed DOFs
+//      keep theirs).
+// E_k is re-frozen at every iterate, so without dampers the accepted iterates decrease one
+// function E; with them each decreases the E of its iterate. U is the problem's potential
+// (springs, anchors, gravity, penalty contact), evaluated with neither a force nor a counted
+// right-hand side; a rejected trial costs one potential evaluation, an accepted one the next
+// iteration's residual as before; a doubling after an accepted full step (below) one each.
+// c = 1e-4 as below. Where the definite direction's full step is accepted, alpha doubles
+// while E_k keeps falling and Armijo holds: the clamped Hessian overestimates E's curvature
+// along the buckling modes (where E's own is negative), and without the doubling the
+// iteration crept out of such a saddle in steps of |dw| ~ 1e-6. Measured on the n = 32 cloth
+// at h = 1/60 (README, "Newton systems"): plain Newton fails at step 26 (implicit-euler) and
+// 12 (implicit-midpoint), the Armijo line search on |S G|^2 stalls at steps 26 and 29; this
+// runs all 60 steps of both, in at most 30 and 63 iterations a step (hence newton_max = 100).
+//
+// armijo: a backtracking line search (Armijo) on the merit function
 //
 //   phi(z) = 1/2 |S G(z)|_2^2,   S = diag(I / (theta h), I) on y = [x; v], else S = I,
 //
@@ -21,19 +74,18 @@
 // quadratic through phi(0), phi'(0) = -2 phi(0) and phi(alpha_j), kept in
 // [alpha_j / 10, alpha_j / 2] (J. E. Dennis, R. B. Schnabel, "Numerical Methods for
 // Unconstrained Optimization and Nonlinear Equations", SIAM 1996, sec. 6.3; C. T. Kelley,
-// "Solving Nonlinear Equations with Newton's Method", SIAM 2003, sec. 1.11). ||G||^2 and not an
-// incremental potential: the dampers' position terms make dG/dz unsymmetric, so G is no
-// gradient. A step that passes the stopping test is taken whole without the line search, and
-// where the full steps pass Armijo the iterates are those of plain Newton bit for bit (the
-// trial's residual is the next iteration's, so no extra right-hand sides); the solution is
-// the same root to the same test. The step fails when alpha falls below 1e-8 (the line search
-// stalled: a local minimum of phi or round-off) or after newton_max iterations.
-// newton_line_search=none (the default) takes every full step: plain Newton. Measured, the
+// "Solving Nonlinear Equations with Newton's Method", SIAM 2003, sec. 1.11). It works on any
+// problem (no potential needed). A step that passes the stopping test is taken whole without
+// the line search, and where the full steps pass Armijo the iterates are those of plain
+// Newton bit for bit (the trial's residual is the next iteration's, so no extra right-hand
+// sides); the solution is the same root to the same test. The step fails when alpha falls
+// below 1e-8 (the line search stalled: a local minimum of phi or round-off) or after
+// newton_max iterations. none takes every full step: plain Newton. Measured, the merit
 // line search does not pay on the cloth: on a stiff n = 6 cloth at h = 0.05 to 0.2 it fails
 // in 20 iterations where plain Newton converges in 8 to 13 (the iterates' |G| is not
 // monotone on the way to the root, and the monotone merit forbids the steps that get there),
-// on the n = 32 cloth at h = 1/60 it carries implicit-midpoint from step 12 to step 29 (with
-// newton_max=100) and implicit-euler not past plain Newton's step 26 (25 at newton_max=20);
+// on the n = 32 cloth at h = 1/60 it stalls at a local minimum of phi that is no root, where
+// dG/dz is nearly singular (the compressed springs make M - theta^2 h^2 K indefinite);
 // README, "Newton systems".
 //
 // Predictor (newton_predictor): old-state z = y, whose first Newton step is the linearized
@@ -42,12 +94,7 @@
 // instead of O(h). Measured on the n = 32 cloth at h = 1/60 (steps 2 to 24) it cuts
 // implicit-euler's Newton iterations a step from 10.3 to 6.7 and raises implicit-midpoint's
 // from 11.8 to 13.7 (its stiff modes are not damped, so the last increment is a poor guess
-// of the next), hence not the default (README, "Newton systems"). Neither globalization nor
-// predictor cures the failure there: the damped iteration stalls at a local minimum of phi that is
-// no root, where dG/dz is nearly singular (the compressed springs make M - theta^2 h^2 K
-// indefinite, and the iterates cross where it is singular); a merit function without such minima
-// (the incremental potential, with the compressive terms of the Hessian clamped) is what is
-// missing.
+// of the next), hence not the default (README, "Newton systems").
 //
 // Mechanical problems (y = [x; v], f = [v; M^-1 f(t, x, v)], M diagonal) solve the same
 // Newton system through its velocity block (option newton_system=auto; full: the 2n system
@@ -77,9 +124,12 @@
 #include <Eigen/SparseLU>
 
 #include <memory>
+#include <optional>
+#include <string>
 
 #include "odestudy/integrators/integrator.hpp"
 #include "odestudy/integrators/linearized_implicit.hpp"
+#include "odestudy/integrators/sparse_cholesky.hpp"
 
 namespace odestudy {
 
@@ -92,6 +142,8 @@ class StageNewton {
   StageNewton& operator=(const StageNewton&) = delete;
 
   void init(const Problem& p, Eigen::Index n);
+  // Why newton_line_search=potential cannot run on p (no potential, no velocity block).
+  std::optional<std::string> not_applicable(const Problem& p) const;
   // z: the predictor on entry, the solution on success.
   [[nodiscard]] StepStatus solve(const Problem& p, double t, double h, double theta, const Vec& y,
                                  Vec& z, StepStats& stats);
@@ -107,11 +159,31 @@ class StageNewton {
   // The factorization of the velocity block A_v_ (dense or sparse).
   [[nodiscard]] bool factorize_velocity_block();
 
+  // The incremental potential (newton_line_search=potential/auto, see above). At the stage
+  // value u_ = [w; v_u] of the iterate, with D_ (at w) frozen and s = theta h:
+  //   E(w') = |w' - x - s v|_M^2 / (2 s^2) + U(w') - (w' - x)^T D (w' - x) / (2 s).
+  // noise (if given): a bound on E's rounding error.
+  double incremental_potential(const MechanicalSystem& m, CRef x, CRef v, double s, CRef w,
+                               double* noise = nullptr);
+  // grad_ = grad E(w) at the iterate, 0 on fixed DOFs (from fu_, u_ and D_).
+  void potential_gradient(CRef x, CRef v, double s);
+  // dw_ = -s^2 (M - s D - s^2 K_definite)^-1 grad_, the descent direction (CHOLMOD).
+  [[nodiscard]] StepStatus definite_direction(const MechanicalSystem& m, double ts, double s,
+                                              long it, StepStats& stats);
+  // The state z whose stage position is w and whose first half of G is 0:
+  // v_u = (w - x) / s, z = y + (u - y) / theta on free DOFs (fixed DOFs keep z's values).
+  void state_of_stage(CRef x, CRef v, double s, double theta, CRef w, Vec& z) const;
+
   double tol_;
   long max_iterations_;
   bool finite_differences_;
   bool full_system_;  // newton_system=full
   bool line_search_;  // newton_line_search=armijo
+  // newton_line_search=potential, or auto; resolved by init(): the problem has a potential
+  // and the velocity block is solved.
+  enum class Globalization { automatic, potential, merit, none };
+  Globalization globalization_;
+  bool potential_ = false;  // the incremental potential's descent, resolved
   SpMat J_, A_, identity_;
   Eigen::SparseLU<SpMat> lu_;
   static constexpr Eigen::Index kDenseLimit = 64;  // dense LU up to this many unknowns
@@ -132,6 +204,12 @@ class StageNewton {
   struct SparseLuOfBlock;  // UMFPACK, kept out of this header
   std::unique_ptr<SparseLuOfBlock> block_lu_;
   Vec mass_, b_v_, k_g_;
+  // The incremental potential: K_definite at u, the Cholesky factor of M - s D - s^2
+  // K_definite (on A_v_'s pattern), the stage positions and the gradient.
+  SpMat K_definite_;
+  ImplicitSystemMatrix A_definite_;
+  SparseCholesky cholesky_;
+  Vec w_, grad_, dw_, w_trial_, w_probe_, d_w_;
 };
 
 // A one-stage implicit method y_{k+1} = z with G(z) = 0 for a fixed theta.
@@ -139,6 +217,9 @@ class ThetaMethod final : public Integrator {
  public:
   ThetaMethod(const MethodInfo& info, double theta, const Parameters& options);
   const MethodInfo& info() const override { return info_; }
+  std::optional<std::string> not_applicable(const Problem& p) const override {
+    return newton_.not_applicable(p);
+  }
   void init(const Problem& p, double t0, const Vec& y0) override;
   StepStatus step(const Problem& p, double t, double h, Vec& y, StepStats& stats) override;
 

@@ -9,8 +9,19 @@
 #include <vector>
 
 #include "odestudy/integrators/registry.hpp"
+#include "odestudy/integrators/stage_newton.hpp"
 
 namespace odestudy {
+
+// StageNewton's options with the line search, tolerance and iteration cap given.
+inline Parameters stage_newton_options(const std::string& line_search, double tol,
+                                       long max_iterations) {
+  Parameters o(StageNewton::options());
+  o.set("newton_line_search", line_search);
+  o.set_value("newton_tol", tol);
+  o.set("newton_max", std::to_string(max_iterations));
+  return o;
+}
 
 struct NewtonRun {
   std::vector<Vec> states;  // after each step

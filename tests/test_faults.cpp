@@ -281,10 +281,13 @@ TEST(Faults, CvodeErrorTestFailuresLeaveTheToleranceSweepInconclusive) {
 // Newton that does not converge.
 
 // The default cloth at h = 0.1 s: h omega_max = 207, and the stage equation of implicit
-// Euler is far from its linearization at the old state; full Newton wanders for its 20
-// iterations. The message gives the last update and the bound it failed, and the residual.
+// Euler is far from its linearization at the old state; plain Newton (no globalization)
+// wanders for its 20 iterations. The message gives the last update and the bound it failed,
+// and the residual.
 TEST(Faults, NewtonThatDoesNotConvergeIsANewtonFailure) {
-  const json j = cli_json("run --problem cloth --integrator implicit-euler --dt 0.1 --t-end 1");
+  const json j = cli_json(
+      "run --problem cloth --integrator implicit-euler --dt 0.1 --t-end 1 --opt "
+      "newton_line_search=none --opt newton_max=20");
   const std::string message =
       run_message(j, "failed",
                   "step 1 at t = 0: newton-failed: Newton did not converge in 20 "
@@ -299,10 +302,14 @@ TEST(Faults, NewtonThatDoesNotConvergeIsANewtonFailure) {
   EXPECT_EQ(state_of(j["final_state"]), state_of(j["initial_state"]));
 }
 
-// Implicit midpoint at h = 0.05 s gets through 8 steps and fails in the 9th: the run's final
-// state is the state after step 8, bit for bit (a failed step leaves y alone).
+// Implicit midpoint with plain Newton (newton_line_search=none, the old cap of 20; the
+// default descent on the incremental potential converges here) at h = 0.05 s gets through 8
+// steps and fails in the 9th: the run's final state is the state after step 8, bit for bit
+// (a failed step leaves y alone).
 TEST(Faults, NewtonFailureKeepsTheLastGoodState) {
-  const std::string base = "run --problem cloth --integrator implicit-midpoint --dt 0.05 ";
+  const std::string base =
+      "run --problem cloth --integrator implicit-midpoint --dt 0.05 --opt "
+      "newton_line_search=none --opt newton_max=20 ";
   const json failed = cli_json(base + "--t-end 1");
   const std::string message =
       run_message(failed, "failed", "step 9 at t = 0.4: newton-failed: Newton did not converge");
@@ -312,8 +319,23 @@ TEST(Faults, NewtonFailureKeepsTheLastGoodState) {
   EXPECT_EQ(state_of(failed["final_state"]), state_of(eight["final_state"]));
 }
 
-// The step sweep of the convergence audit on the default cloth over 0.1 s from h = 0.1 s:
-// the coarsest point fails in Newton, is marked so and left out; the finer ones are measured.
+// implicit-euler with plain Newton and the old cap of 20 iterations as its defaults (the
+// default descent on the incremental potential converges where these tests need a failure).
+IntegratorEntry plain_newton(const std::string& method) {
+  IntegratorEntry e = *find_integrator(method);
+  for (ParameterSpec& spec : e.options) {
+    if (spec.name == "newton_line_search") {
+      const auto none = std::find(spec.choices.begin(), spec.choices.end(), "none");
+      spec.default_value = static_cast<double>(none - spec.choices.begin());
+    }
+    if (spec.name == "newton_max") spec.default_value = 20;
+  }
+  return e;
+}
+
+// The step sweep of the convergence audit on the default cloth over 0.1 s from h = 0.1 s,
+// plain Newton: the coarsest point fails in Newton, is marked so and left out; the finer ones
+// are measured.
 TEST(Faults, NewtonFailureLeavesAGapInTheStepSweep) {
   auto cloth = make_problem("cloth");
   ConvergenceOptions o;
@@ -322,7 +344,7 @@ TEST(Faults, NewtonFailureLeavesAGapInTheStepSweep) {
   o.n0 = 1;
   o.refinements = o.max_refinements = 6;
   const AuditReference a = audit_reference(*cloth, o);
-  const ConvergenceRow row = audit_convergence(*cloth, *find_integrator("implicit-euler"), a, o);
+  const ConvergenceRow row = audit_convergence(*cloth, plain_newton("implicit-euler"), a, o);
   EXPECT_EQ(row.status, "ok");
   ASSERT_EQ(row.points.size(), 6u);
   EXPECT_EQ(row.points[0].status, RunStatus::failed);

@@ -25,11 +25,7 @@ namespace {
 constexpr double kTol = 1e-10;
 
 Parameters newton_options(const std::string& line_search, long max_iterations = 20) {
-  Parameters o(StageNewton::options());
-  o.set("newton_line_search", line_search);
-  o.set_value("newton_tol", kTol);
-  o.set("newton_max", std::to_string(max_iterations));
-  return o;
+  return stage_newton_options(line_search, kTol, max_iterations);
 }
 
 // |S G(z)|^2 and |G(z)|_inf, from the problem's right-hand side.
