@@ -209,16 +209,48 @@ def collisions_page(data):
         # keeps more than half its size at the smallest h is the force's, not the method's.
         # Rows without a gain (a scene that starts in contact, bodies that never part) say
         # nothing either way.
-        measured = [r["energy_gain_per_bounce"] for r in rows.value
-                    if len(r["energy_gain_per_bounce"]) >= 2 and
-                    all(g["gain"] is not None for g in r["energy_gain_per_bounce"])]
-        if measured and all(abs(g[-1]["gain"]) > 0.5 * abs(g[0]["gain"]) for g in measured):
+        def measured_gains(method):  # per row that measures it: the gains at h, h/2, ... (Refs)
+            out = []
+            for r in rows.where(method=method):
+                g = r["energy_gain_per_bounce"]
+                if len(g.value) >= 2 and all(e["gain"] is not None for e in g.value):
+                    out.append([g[i]["gain"] for i in range(len(g.value))])
+            return out
+
+        def kept(g):  # the gain keeps more than half its size from the largest h to the smallest
+            return abs(g[-1].value) > 0.5 * abs(g[0].value)
+
+        # On a conservative force velocity Verlet's energy error falls by four per halving of h;
+        # a fall by more than two per halving (an order above 1) in every row is that error
+        # going to zero.
+        def falls(g):
+            halvings = len(g) - 1
+            return abs(g[-1].value) < abs(g[0].value) / 2.0 ** halvings
+
+        naive, consistent = measured_gains("naive"), measured_gains("consistent")
+        conservative = bool(consistent) and all(falls(g) for g in consistent)
+        if conservative:
+            parts.append(
+                "The consistent response's energy gain per bounce falls with h in every row that "
+                "measures it (" + "; ".join(
+                    ", ".join(page.num(e, ".2g") for e in g) for g in consistent) +
+                "), as velocity Verlet's energy error on a conservative force does (by four "
+                "per halving): each contact keeps its direction and its point on Q over its "
+                "lifetime and starts at zero force, so its force is the gradient of a potential "
+                "that begins and ends at zero.")
+            if naive and all(kept(g) for g in naive):
+                parts.append(
+                    "The naive response's does not: it keeps more than half its size from the "
+                    "largest step to the smallest in every row, for its force is not the "
+                    "gradient of a potential (d is not), so the gain is the force's own, not the "
+                    "integrator's error.")
+        elif (naive + consistent) and all(kept(g) for g in naive + consistent):
             parts.append(
                 "What the table does not show: the energy gain per bounce going to zero as h "
-                "shrinks. In every row that measures it, it keeps more than half its size from the largest step to "
-                "the smallest, for either response: the penalty force is not the gradient of a "
-                "potential (d is not), so the gain is the force's own, not the integrator's "
-                "error.")
+                "shrinks. In every row that measures it, it keeps more than half its size from "
+                "the largest step to the smallest, for either response: the penalty force is not "
+                "the gradient of a potential (d is not), so the gain is the force's own, not the "
+                "integrator's error.")
         if all(row(r["scene"], "consistent")["force_jump"].value >= r["force_jump"]
                for r in rows.value if r["method"] == "naive" and row(r["scene"], "consistent")):
             parts.append(
@@ -234,6 +266,8 @@ def collisions_page(data):
         if (sn and sc and sn["direction_flips"].value > 0 and sn["tunnelled_points"].value > 0
                 and sc["direction_flips"].value == 0 and sc["tunnelled_points"].value == 0):
             s.takeaway("On the thin slab the naive force flips and lets points through where the "
-                       "consistent one does neither; neither makes a penalty contact conserve "
-                       "energy.")
+                       "consistent one does neither; " +
+                       ("the consistent one's energy gain per bounce goes to zero with h, the "
+                        "naive one's does not." if conservative else
+                        "neither makes a penalty contact conserve energy."))
     return page
