@@ -1138,6 +1138,9 @@ TEST(CollisionLinearization, MatchesFiniteDifferencesWhereItClaimsTo) {
   c.run();
   const ContactForce* corner = nullptr;
   for (const ContactForce& f : c.response.contacts()) {
+    // The L's own vertices inside the small box are contacts too (body 0): their indices are
+    // not the box's.
+    if (f.body_p != 1) continue;
     if (vertex_position(c.bodies[1].x, f.vertex).isApprox(Vec3(0.83, 0.86, 0.41))) corner = &f;
   }
   ASSERT_NE(corner, nullptr);
