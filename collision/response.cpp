@@ -193,6 +193,16 @@ void PenaltyResponse::apply_lifetimes(std::span<const BodyState> bodies) {
     for (int j = 0; j < 4; ++j) a += l.weights[j] * vertex_position(Q.x, l.tet_vertices[j]);
     return l.depth0 + l.direction.dot(a - vertex_position(bodies[l.body_p].x, l.vertex));
   };
+  // c takes the live contact's reaction tet, weights, direction and depth d.
+  const auto take_live = [](ContactForce& c, const Live& l, double d) {
+    c.tet = l.tet;
+    c.tet_vertices = l.tet_vertices;
+    c.weights = l.weights;
+    c.direction = l.direction;
+    c.projector = c.direction * c.direction.transpose();
+    c.depth = d;
+    c.resolved = true;
+  };
   std::size_t h = 0;
   const std::size_t detected = contacts_.size();
   depth0_.assign(detected, 0.0);
@@ -206,13 +216,7 @@ void PenaltyResponse::apply_lifetimes(std::span<const BodyState> bodies) {
       live_seen_[h] = 1;
       const double d = live_depth(l);
       if (d > 0.0) {
-        c.tet = l.tet;
-        c.tet_vertices = l.tet_vertices;
-        c.weights = l.weights;
-        c.direction = l.direction;
-        c.projector = c.direction * c.direction.transpose();
-        c.depth = d;
-        c.resolved = true;
+        take_live(c, l, d);
         depth0_[k] = l.depth0;
         continue;
       }
@@ -228,11 +232,8 @@ void PenaltyResponse::apply_lifetimes(std::span<const BodyState> bodies) {
     const Live& l = live_[m];
     const double d = live_depth(l);
     if (!(d > 0.0)) continue;
-    ContactForce c{l.body_p, l.vertex, l.body_q, l.tet, l.tet_vertices, l.weights};
-    c.resolved = true;
-    c.depth = d;
-    c.direction = l.direction;
-    c.projector = c.direction * c.direction.transpose();
+    ContactForce c{l.body_p, l.vertex, l.body_q};
+    take_live(c, l, d);
     contacts_.push_back(c);
     depth0_.push_back(l.depth0);
   }

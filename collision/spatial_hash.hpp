@@ -54,9 +54,12 @@ struct Cell {
   bool operator==(const Cell&) const = default;
 };
 
-// The componentwise maximum (the first cell two ranges share).
+// The componentwise maximum (the first cell two ranges share) and minimum.
 inline Cell max_cell(const Cell& a, const Cell& b) {
   return {std::max(a.x, b.x), std::max(a.y, b.y), std::max(a.z, b.z)};
+}
+inline Cell min_cell(const Cell& a, const Cell& b) {
+  return {std::min(a.x, b.x), std::min(a.y, b.y), std::min(a.z, b.z)};
 }
 
 // The closed range lo <= cell <= hi (componentwise).
@@ -248,8 +251,7 @@ void BasicSpatialHash<Payload>::seal() {
   if (allow_dense_ && !entries_.empty()) {
     CellRange box{entries_.front().cell, entries_.front().cell};
     for (const Entry& e : entries_) {
-      box.lo = {std::min(box.lo.x, e.cell.x), std::min(box.lo.y, e.cell.y),
-                std::min(box.lo.z, e.cell.z)};
+      box.lo = min_cell(box.lo, e.cell);
       box.hi = max_cell(box.hi, e.cell);
     }
     if (box.count() <= static_cast<double>(buckets_.size())) {
