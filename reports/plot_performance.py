@@ -452,11 +452,20 @@ def collisions(doc, md, target):
         target(f"collision broad phase, largest / smallest ns a tet over {ours[0][0] // 1000}k .. "
                f"{ours[-1][0] // 1000}k tets", max(per) / min(per), lambda v: v <= 1.2,
                "<= 1.2 (linear within 20 %)")
+    # The paper's whole detection is its vertex-in-tet pass with self-collisions (the default
+    # detect()); the exact tet-pair pass and the response are measured beside it, against the
+    # same 16 ms, and labelled as what they add.
+    labels = {
+        "self:1/tet_pairs:0/respond:0": "the paper's detection: vertices in tets, self-collision "
+                                        "included (the default)",
+        "self:1/tet_pairs:1/respond:0": "with the exact tet-pair pass",
+        "self:1/tet_pairs:1/respond:1": "with the tet-pair pass and the consistent response",
+    }
     for name, e in detections:
-        if name.endswith("depth_tenths:30") and ("self:0/tet_pairs:0/respond:0" in name or
-                                                 "self:1/tet_pairs:1/respond:1" in name):
-            target(f"collision detection of two 20k-tet bodies ({name}), ms a call",
-                   e["ms_per_call"], lambda v: v <= 16, "<= 16")
+        for key, label in labels.items():
+            if name.endswith("depth_tenths:30") and key in name:
+                target(f"collision detection of two 20k-tet bodies, {label} ({name}), ms a call",
+                       e["ms_per_call"], lambda v: v <= 16, "<= 16")
 
 
 def main():
