@@ -706,7 +706,8 @@ def main():
               "in the README's [Linear solvers](../README.md#linear-solvers-of-implicit-euler-cg-"
               "and-baraff-witkin) and the Newton methods' velocity-block solve in its [Newton "
               "systems](../README.md#newton-systems-of-implicit-euler-and-implicit-midpoint) "
-              "(their full Newton does not converge at h = 1/60 on the cloth); the threads "
+              "(their full Newton, descending the incremental potential, runs the n = 32 cloth "
+              "at h = 1/60 and fails a step at n = 64); the threads "
               "under load (passive OpenMP waiting) in `problems/network/parallel.hpp`; the "
               "collision library in the README's [Collisions](../README.md#collisions-collision)."
               "\n")
