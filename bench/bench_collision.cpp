@@ -18,6 +18,8 @@
 //                         do_intersect with its filtered kernel (Epick)
 //   orient3d, orient3d_cgal  one predicate call, in general position and on a lattice
 //   response              naive and consistent penalty forces, per penetrating point
+//   broad_phase_in_turn   bodies of N tets, 300k tets in all, each with its own detector,
+//                         detected one after another: ns a tet without the data in caches
 //   detection             two bodies of N tets each pressed into each other, 3 cells deep or
 //                         half a cell: the whole detection (points; with self-collision; with
 //                         tet pairs) and with the consistent response: ms per call;
@@ -181,6 +183,35 @@ void broad_phase_copies(benchmark::State& state) {
   per_item(state, "ns_per_tet", tets, seconds);
   state.counters["candidates_per_tet"] = static_cast<double>(candidates) / tets;
   state.counters["dense"] = detector.dense();
+}
+// Bodies of about N tets, as many as make 300k tets in all, each with its own detector,
+// detected one after another: no body's detection finds its data in the caches from its own
+// previous call (as in a simulation, where the force and integrator passes run in between);
+// at 300k it is broad_phase's one body. ns a tet from memory at every size, beside
+// broad_phase, where one body is detected again and again (the smaller ones from the caches).
+void broad_phase_in_turn(benchmark::State& state) {
+  const long count = std::max(1L, std::lround(300000.0 / static_cast<double>(state.range(0))));
+  std::vector<BenchBody> copies;
+  for (long k = 0; k < count; ++k) {
+    copies.push_back(cube(state.range(0), Vec3(1.5 * static_cast<double>(k), 0.0, 0.0),
+                          3 + static_cast<unsigned>(k)));
+  }
+  const std::vector<BodyState> bodies = states(copies, true);
+  std::vector<CollisionDetector> detectors(bodies.size());
+  std::size_t candidates = 0;
+  const auto run = [&] {
+    candidates = 0;
+    for (std::size_t k = 0; k < bodies.size(); ++k) {
+      candidates += detectors[k].for_each_vertex_tet_candidate(
+          std::span(&bodies[k], 1), [&](std::uint32_t, std::uint32_t, const Tet&, std::uint32_t,
+                                        std::uint32_t, const Vec3&) {});
+    }
+  };
+  const double seconds = timed(state, run);
+  const double tets = tets_of(bodies);
+  per_item(state, "ns_per_tet", tets, seconds);
+  state.counters["bodies"] = static_cast<double>(count);
+  state.counters["candidates_per_tet"] = static_cast<double>(candidates) / tets;
 }
 void broad_phase_brute(benchmark::State& state) {
   const BenchBody b = cube(state.range(0), Vec3::Zero(), 3);
@@ -413,6 +444,7 @@ void narrow_sizes(benchmark::internal::Benchmark* b) {
 BENCHMARK(broad_phase)->Apply(broad_sizes);
 BENCHMARK(broad_phase_hashed)->Apply(broad_sizes);
 BENCHMARK(broad_phase_copies)->ArgName("copies")->Arg(1)->Arg(8)->Arg(64)->Arg(200)->UseRealTime();
+BENCHMARK(broad_phase_in_turn)->Apply(broad_sizes);
 BENCHMARK(broad_phase_brute)->Apply(brute_sizes);
 #ifdef ODESTUDY_HAVE_FCL
 BENCHMARK(broad_phase_fcl_tree)->Apply(broad_sizes);

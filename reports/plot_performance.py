@@ -385,7 +385,9 @@ def collisions(doc, md, target):
         return e if e and "error" not in e else None
 
     sizes = [1000, 3000, 10000, 30000, 100000, 300000]
-    phases = [("broad_phase", "ours: spatial hash, vertices in tet boxes"),
+    phases = [("broad_phase", "ours: spatial hash, vertices in tet boxes (one body again and again)"),
+              ("broad_phase_in_turn", "ours, bodies of that size detected in turn, 300k tets in all "
+                                      "(no body's data in the caches from its previous call)"),
               ("broad_phase_hashed", "ours, cells always hashed (the layout before the dense one)"),
               ("broad_phase_brute", "brute force"),
               ("broad_phase_fcl_tree", "FCL dynamic AABB tree"),
@@ -447,11 +449,20 @@ def collisions(doc, md, target):
     big = get("broad_phase/tets:300000")
     target("collision broad phase at 300k tets, ns a tet (1 core)",
            big["ns_per_tet"] if big else None, lambda v: v <= 1000, "<= 1000")
-    if len(ours) >= 2:
-        per = [e["ns_per_tet"] for _, e in ours]
-        target(f"collision broad phase, largest / smallest ns a tet over {ours[0][0] // 1000}k .. "
-               f"{ours[-1][0] // 1000}k tets", max(per) / min(per), lambda v: v <= 1.2,
-               "<= 1.2 (linear within 20 %)")
+    # Linearity is judged where every size's data come from memory (bodies detected in turn):
+    # one small body detected again and again keeps its data in the caches between calls, which
+    # measures the caches' size, not the algorithm's growth; that ratio is reported beside it.
+    in_turn = [(n, get(f"broad_phase_in_turn/tets:{n}")) for n in sizes]
+    in_turn = [(n, e) for n, e in in_turn if e]
+    for series, label, judged in ((in_turn, "bodies detected in turn (data from memory)", True),
+                                  (ours, "one body again and again (small ones cached)", False)):
+        if len(series) < 2:
+            continue
+        per = [e["ns_per_tet"] for _, e in series]
+        target(f"collision broad phase, largest / smallest ns a tet over {series[0][0] // 1000}k "
+               f".. {series[-1][0] // 1000}k tets, {label}", max(per) / min(per),
+               (lambda v: v <= 1.2) if judged else None,
+               "<= 1.2 (linear within 20 %)" if judged else "reported")
     # The paper's whole detection is its vertex-in-tet pass with self-collisions (the default
     # detect()); the exact tet-pair pass and the response are measured beside it, against the
     # same 16 ms, and labelled as what they add.
