@@ -70,9 +70,10 @@ add_library(odestudy::core ALIAS odestudy_core)
 set_target_properties(odestudy_core PROPERTIES EXPORT_NAME core OUTPUT_NAME odestudy)
 target_compile_options(odestudy_core PRIVATE ${ODESTUDY_WARNINGS})
 target_compile_features(odestudy_core PUBLIC cxx_std_20)
-# The exact predicates' expansion arithmetic needs every product rounded on its own.
+# The exact predicates' expansion arithmetic needs every product rounded on its own, and so do
+# the narrow phase's face signs, whose error bound is for one operation tree (narrow_phase.hpp).
 set_source_files_properties(${PROJECT_SOURCE_DIR}/collision/predicates.cpp
-  PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+  ${PROJECT_SOURCE_DIR}/collision/narrow_phase.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 # The library's headers are included as "odestudy/<folder>/<file>.hpp", in the tree as when
 # installed, so that a user's own problems/ or analysis/ folder cannot shadow them. In the tree
 # that prefix is a folder of the build whose entries link to the source folders.

@@ -141,7 +141,7 @@ void CollisionDetector::detect(std::span<const BodyState> bodies) {
       ++counters_.tet_candidates;
       if (tets_separated(tet_shapes_[k], tet_shapes_[m])) return;
       ++counters_.tet_exact_tests;
-      if (!tets_intersect(tet_shapes_[k].x, tet_shapes_[m].x)) return;
+      if (!tets_intersect_exact(tet_shapes_[k], tet_shapes_[m])) return;
       const std::uint32_t a = std::min(tet_slot_id_[k], tet_slot_id_[m]);
       const std::uint32_t c = std::max(tet_slot_id_[k], tet_slot_id_[m]);
       const std::uint32_t ba = tet_body_[a], bc = tet_body_[c];

@@ -120,6 +120,66 @@ bool tets_intersect_degenerate(const Tet& a, int sa, const Tet& b, int sb) {
   return false;
 }
 
+// side[j][i] = orient3d(face j of one tet, vertex i of the other), both positively oriented:
+// < 0 on the tet's side of the face's plane, > 0 outside.
+using SideSigns = std::array<std::array<int, 4>, 4>;
+
+// Face j's plane separates the tets: all four of the other's vertices strictly outside.
+bool separating_face(const SideSigns& side, int j) {
+  return side[j][0] > 0 && side[j][1] > 0 && side[j][2] > 0 && side[j][3] > 0;
+}
+
+// Vertex i of the other tet is in this one: on the inner side of (or on) all four planes.
+bool vertex_inside(const SideSigns& side, int i) {
+  return side[0][i] <= 0 && side[1][i] <= 0 && side[2][i] <= 0 && side[3][i] <= 0;
+}
+
+// The edge stage of the tet-tet test (narrow_phase.hpp), for positively oriented tets a and b
+// of nonzero volume with no separating face and no vertex of one in the other: whether an
+// edge of one meets a face of the other transversally.
+bool edges_meet_faces(const Tet& a, const Tet& b, const SideSigns& side_b,
+                      const SideSigns& side_a) {
+  // edge_edge[ea][eb] = orient3d(a_i, a_k, b_m, b_n) for a's edge ea = (i, k) and b's edge
+  // eb = (m, n), computed when first needed. orient3d(b_m, b_n, a_i, a_k) is the same value
+  // (an even permutation), so one table serves both directions.
+  constexpr std::int8_t kUnknown = 2;
+  std::array<std::array<std::int8_t, 6>, 6> edge_edge;
+  for (auto& row : edge_edge) row.fill(kUnknown);
+  const auto edge_edge_sign = [&](int ea, int eb) {
+    std::int8_t& s = edge_edge[ea][eb];
+    if (s == kUnknown) {
+      s = static_cast<std::int8_t>(
+          orient3d(a[kEdge[ea][0]], a[kEdge[ea][1]], b[kEdge[eb][0]], b[kEdge[eb][1]]));
+    }
+    return static_cast<int>(s);
+  };
+  // Edge e of `edges` against face j of `faces` (the other tet): the edge meets the face's
+  // plane in one point (side signs not both zero and not both of one strict sign); the point
+  // is in the closed triangle when the three orientations of the edge's line with the
+  // triangle's directed edges are not of mixed strict signs.
+  const auto edge_meets_face = [&](bool edge_of_a, int e, int j, const SideSigns& side) {
+    const int s1 = side[j][kEdge[e][0]], s2 = side[j][kEdge[e][1]];
+    if (s1 * s2 > 0 || (s1 == 0 && s2 == 0)) return false;
+    bool positive = false, negative = false;
+    for (int k = 0; k < 3; ++k) {
+      const int u = kFace[j][k], w = kFace[j][(k + 1) % 3];
+      const int face_edge = kEdgeIndex[u][w];
+      const int direction = u < w ? 1 : -1;
+      const int s =
+          direction * (edge_of_a ? edge_edge_sign(e, face_edge) : edge_edge_sign(face_edge, e));
+      positive = positive || s > 0;
+      negative = negative || s < 0;
+    }
+    return !(positive && negative);
+  };
+  for (int j = 0; j < 4; ++j) {
+    for (int e = 0; e < 6; ++e) {
+      if (edge_meets_face(true, e, j, side_b) || edge_meets_face(false, e, j, side_a)) return true;
+    }
+  }
+  return false;
+}
+
 }  // namespace
 
 bool point_in_tet(const Vec3& p, const Tet& t, std::array<double, 4>* weights) {
@@ -156,78 +216,28 @@ bool tets_intersect(const Tet& a_in, const Tet& b_in) {
   const int sa = orientation(a_in), sb = orientation(b_in);
   if (sa == 0 || sb == 0) return tets_intersect_degenerate(a_in, sa, b_in, sb);
   const Tet a = positively_oriented(a_in, sa), b = positively_oriented(b_in, sb);
-  // side_b[j][i] = orient3d(face j of b, a_i): < 0 on b's side of the plane, > 0 outside.
-  std::array<std::array<int, 4>, 4> side_b, side_a;
-  const auto face_signs = [](const Tet& owner, const Tet& other,
-                             std::array<std::array<int, 4>, 4>& side) {
+  SideSigns side_b, side_a;
+  const auto face_signs = [](const Tet& owner, const Tet& other, SideSigns& side) {
     for (int j = 0; j < 4; ++j) {
       const Vec3& f0 = owner[kFace[j][0]];
       const Vec3& f1 = owner[kFace[j][1]];
       const Vec3& f2 = owner[kFace[j][2]];
-      bool all_outside = true;
-      for (int i = 0; i < 4; ++i) {
-        side[j][i] = orient3d(f0, f1, f2, other[i]);
-        all_outside = all_outside && side[j][i] > 0;
-      }
-      if (all_outside) return false;  // this face's plane separates the tets
+      for (int i = 0; i < 4; ++i) side[j][i] = orient3d(f0, f1, f2, other[i]);
+      if (separating_face(side, j)) return false;
     }
     return true;
   };
   if (!face_signs(b, a, side_b) || !face_signs(a, b, side_a)) return false;
-  // A vertex of one in the other: on the inner side of (or on) all four face planes.
-  const auto vertex_inside = [](const std::array<std::array<int, 4>, 4>& side) {
-    for (int i = 0; i < 4; ++i) {
-      if (side[0][i] <= 0 && side[1][i] <= 0 && side[2][i] <= 0 && side[3][i] <= 0) return true;
-    }
-    return false;
-  };
-  if (vertex_inside(side_b) || vertex_inside(side_a)) return true;
-
-  // edge_edge[ea][eb] = orient3d(a_i, a_k, b_m, b_n) for a's edge ea = (i, k) and b's edge
-  // eb = (m, n), computed when first needed. orient3d(b_m, b_n, a_i, a_k) is the same value
-  // (an even permutation), so one table serves both directions.
-  constexpr std::int8_t kUnknown = 2;
-  std::array<std::array<std::int8_t, 6>, 6> edge_edge;
-  for (auto& row : edge_edge) row.fill(kUnknown);
-  const auto edge_edge_sign = [&](int ea, int eb) {
-    std::int8_t& s = edge_edge[ea][eb];
-    if (s == kUnknown) {
-      s = static_cast<std::int8_t>(
-          orient3d(a[kEdge[ea][0]], a[kEdge[ea][1]], b[kEdge[eb][0]], b[kEdge[eb][1]]));
-    }
-    return static_cast<int>(s);
-  };
-  // Edge e of `edges` against face j of `faces` (the other tet): the edge meets the face's
-  // plane in one point (side signs not both zero and not both of one strict sign); the point
-  // is in the closed triangle when the three orientations of the edge's line with the
-  // triangle's directed edges are not of mixed strict signs.
-  const auto edge_meets_face = [&](bool edge_of_a, int e, int j,
-                                   const std::array<std::array<int, 4>, 4>& side) {
-    const int s1 = side[j][kEdge[e][0]], s2 = side[j][kEdge[e][1]];
-    if (s1 * s2 > 0 || (s1 == 0 && s2 == 0)) return false;
-    bool positive = false, negative = false;
-    for (int k = 0; k < 3; ++k) {
-      const int u = kFace[j][k], w = kFace[j][(k + 1) % 3];
-      const int face_edge = kEdgeIndex[u][w];
-      const int direction = u < w ? 1 : -1;
-      const int s =
-          direction * (edge_of_a ? edge_edge_sign(e, face_edge) : edge_edge_sign(face_edge, e));
-      positive = positive || s > 0;
-      negative = negative || s < 0;
-    }
-    return !(positive && negative);
-  };
-  for (int j = 0; j < 4; ++j) {
-    for (int e = 0; e < 6; ++e) {
-      if (edge_meets_face(true, e, j, side_b) || edge_meets_face(false, e, j, side_a)) return true;
-    }
+  for (int i = 0; i < 4; ++i) {
+    if (vertex_inside(side_b, i) || vertex_inside(side_a, i)) return true;
   }
-  return false;
+  return edges_meet_faces(a, b, side_b, side_a);
 }
 
 TetShape tet_shape(const Tet& t) {
   TetShape s;
-  s.x = t;
+  s.orientation = orientation(t);
+  s.x = s.orientation < 0 ? positively_oriented(t, s.orientation) : t;
   s.magnitude = 0.0;
   for (const Vec3& v : t) {
     // std::max keeps the NaN when it comes second: a NaN coordinate disables the filter.
@@ -235,18 +245,83 @@ TetShape tet_shape(const Tet& t) {
     if (v.hasNaN()) s.magnitude = std::numeric_limits<double>::quiet_NaN();
   }
   for (int j = 0; j < 4; ++j) {
-    const Vec3& x0 = t[kFace[j][0]];
-    s.normal[j] = (t[kFace[j][1]] - x0).cross(t[kFace[j][2]] - x0);
+    const Vec3& x0 = s.x[kFace[j][0]];
+    const Vec3 u = s.x[kFace[j][1]] - x0, v = s.x[kFace[j][2]] - x0;
+    // n = u x v, each component one rounded difference of two rounded products (TetShape).
+    s.normal[j] =
+        Vec3(u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]);
+    s.face_span[j] = u.cwiseAbs().cwiseMax(v.cwiseAbs());
     s.norm1[j] = s.normal[j].lpNorm<1>();
     s.lo[j] = HUGE_VAL;
     s.hi[j] = -HUGE_VAL;
-    for (const Vec3& v : t) {
+    for (const Vec3& v : s.x) {
       const double d = s.normal[j].dot(v);
       s.lo[j] = std::min(s.lo[j], d);
       s.hi[j] = std::max(s.hi[j], d);
     }
   }
   return s;
+}
+
+namespace {
+
+using predicates_detail::kEpsilon;
+constexpr double gamma(int n) {
+  return n * kEpsilon / (1 - n * kEpsilon);
+}
+// The face signs' bound (TetShape): orient3d's constant covers the stored normals' evaluation.
+static_assert(predicates_detail::kOrient3dBound >
+              6 * gamma(7) * (1 + kEpsilon) /
+                  ((1 - kEpsilon) * (1 - kEpsilon) * (1 - kEpsilon) * (1 - kEpsilon) *
+                   (1 - kEpsilon) * (1 - kEpsilon)));
+
+// orient3d(face j of s, p) = n_j . (p - x_i), certified by the bound or else exact.
+int face_sign(const TetShape& s, int j, const Vec3& p, TetTestStats* stats) {
+  const Vec3& x0 = s.x[kFace[j][0]];
+  const Vec3& n = s.normal[j];
+  const Vec3& span = s.face_span[j];
+  const double wx = p[0] - x0[0], wy = p[1] - x0[1], wz = p[2] - x0[2];
+  const double det = n[0] * wx + n[1] * wy + n[2] * wz;
+  const double mx = std::max(span[0], std::abs(wx));
+  const double my = std::max(span[1], std::abs(wy));
+  const double mz = std::max(span[2], std::abs(wz));
+  const double low = std::min({mx, my, mz}), high = std::max({mx, my, mz});
+  if (low == 0.0) return 0;  // the four points in one plane of constant coordinate
+  if (low >= 0x1p-300 && high <= 0x1p300) {
+    const double bound = predicates_detail::kOrient3dBound * mx * my * mz;
+    if (det > bound) return 1;
+    if (-det > bound) return -1;
+  }
+  if (stats) ++stats->face_sign_fallbacks;
+  return predicates_detail::orient3d_exact(x0.data(), s.x[kFace[j][1]].data(),
+                                           s.x[kFace[j][2]].data(), p.data());
+}
+
+// side[j][i] = face_sign(owner, j, other's vertex i), vertex by vertex; true as soon as a
+// vertex of `other` is inside `owner` (the rest of `side` is then not computed).
+bool face_signs_find_vertex_inside(const TetShape& owner, const TetShape& other, SideSigns& side,
+                                   TetTestStats* stats) {
+  for (int i = 0; i < 4; ++i) {
+    for (int j = 0; j < 4; ++j) side[j][i] = face_sign(owner, j, other.x[i], stats);
+    if (vertex_inside(side, i)) return true;
+  }
+  return false;
+}
+
+}  // namespace
+
+bool tets_intersect_exact(const TetShape& a, const TetShape& b, TetTestStats* stats) {
+  if (a.orientation == 0 || b.orientation == 0) return tets_intersect(a.x, b.x);
+  SideSigns side_b, side_a;
+  if (face_signs_find_vertex_inside(b, a, side_b, stats)) return true;
+  for (int j = 0; j < 4; ++j) {
+    if (separating_face(side_b, j)) return false;
+  }
+  if (face_signs_find_vertex_inside(a, b, side_a, stats)) return true;
+  for (int j = 0; j < 4; ++j) {
+    if (separating_face(side_a, j)) return false;
+  }
+  return edges_meet_faces(a.x, b.x, side_b, side_a);
 }
 
 namespace {

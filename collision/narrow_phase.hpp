@@ -45,37 +45,81 @@ using Tet = std::array<Vec3, 4>;
 // coordinates there.
 bool point_in_tet(const Vec3& p, const Tet& t, std::array<double, 4>* weights = nullptr);
 
-// Whether the closed tets a and b intersect (exact).
+// Whether the closed tets a and b intersect (exact): the plain form, every face sign by
+// orient3d (the reference for tets_intersect_exact, and the test of tets of zero volume).
 bool tets_intersect(const Tet& a, const Tet& b);
 
+// The per-tet data of the tet-tet test, computed once a tet (tet_shape), not once a pair:
+// the exact orientation sign, the tet positively oriented (v2 and v3 swapped when it is
+// inverted), its four outward face normals n_j = (x_k - x_i) x (x_l - x_i) for face j =
+// (i, k, l) = kFace[j] (narrow_phase.cpp) in floating point, and for each face the
+// componentwise max(|x_k - x_i|, |x_l - x_i|).
+//
 // The separating-plane filter before the exact tet-tet test (for the broad phase's pairs,
-// most of which are disjoint): a tet's four face normals n_j = (x_k - x_i) x (x_l - x_i) in
-// floating point, and the interval [lo_j, hi_j] of its own vertices' fl(n_j . x). Two tets are
-// disjoint if along some n_j their intervals are apart by more than the rounding of the dot
-// products: |fl(n . x) - n . x| <= gamma_3 sum_i |n_i| |x_i| <= gamma_3 |n|_1 M (gamma_3 =
-// 3 eps / (1 - 3 eps), M the largest |coordinate|; Higham, "Accuracy and Stability of
-// Numerical Algorithms", 3.1), so with E = 4e-16 |n|_1 (M_a + M_b) + 2^-1000 (the constant
-// for products that underflow, the factor for the rounding of E and of the gap) a gap > E
-// means a plane n . x = c strictly between the tets, whatever n's own rounding error: n need
-// not be the exact normal, any direction separates. The filter never rejects an intersecting
-// pair; it rejects most disjoint ones (those separated by a face plane with a gap above
-// round-off), and the rest go to the exact test. Used only when every |coordinate| <= 2^250
-// (no product overflows); otherwise, or for NaN, it decides nothing.
+// most of which are disjoint): the interval [lo_j, hi_j] of the tet's own vertices' fl(n_j .
+// x). Two tets are disjoint if along some n_j their intervals are apart by more than the
+// rounding of the dot products: |fl(n . x) - n . x| <= gamma_3 sum_i |n_i| |x_i| <= gamma_3
+// |n|_1 M (gamma_3 = 3 eps / (1 - 3 eps), M the largest |coordinate|; Higham, "Accuracy and
+// Stability of Numerical Algorithms", 3.1), so with E = 4e-16 |n|_1 (M_a + M_b) + 2^-1000
+// (the constant for products that underflow, the factor for the rounding of E and of the gap)
+// a gap > E means a plane n . x = c strictly between the tets, whatever n's own rounding
+// error: n need not be the exact normal, any direction separates. The filter never rejects
+// an intersecting pair; it rejects most disjoint ones (those separated by a face plane with a
+// gap above round-off), and the rest go to the exact test. Used only when every |coordinate|
+// <= 2^250 (no product overflows); otherwise, or for NaN, it decides nothing.
+//
+// The exact test on this data (tets_intersect_exact): the face signs side[j][i] =
+// orient3d(face j of B, a_i) = det[x_k - x_i, x_l - x_i, a_i - x_i] are evaluated as
+// n_j . (a_i - x_i) with the stored n_j, 3 products and 2 sums a sign instead of orient3d's 9
+// differences, 9 products and 5 sums. Why orient3d's semi-static bound still holds: with u,
+// v, w the rounded differences x_k - x_i, x_l - x_i, a_i - x_i, the value is
+// fl(fl(n_x w_x + n_y w_y) + n_z w_z), n_x = fl(fl(u_y v_z) - fl(u_z v_y)) and so on: the same
+// operation tree as orient3d_signed's (a difference times a 2x2 minor of two other
+// differences, three such terms summed), a different permutation of the triple product. Each
+// of its six products U_a V_b W_c carries 7 roundings (three differences, the product of two,
+// the minor's subtraction, the product with w, the first sum; the last sum rounds the whole
+// value by one factor 1 + delta, which keeps its sign), so before that last rounding the
+// value is within gamma_7 sum |U_a V_b W_c| of the exact determinant. Each product has one
+// factor from each axis (u_y v_z w_x, ...), so that sum is <= 6 mx my mz / (1 - eps)^3 with
+// m_k the largest rounded |difference| along axis k over u, v and w (the stored face maxima
+// and |w|). A computed |value| > fl(5e-15 mx my mz) therefore has the exact sign: 5e-15 >=
+// 6 gamma_7 (1 + eps) / (1 - eps)^6 (static_assert in narrow_phase.cpp; 4.67e-15), the slack
+// covering the roundings of the bound itself and of the last sum. Conditions, as for
+// orient3d: every m_k in [2^-300, 2^300], so that nothing overflows and a product that
+// underflows errs by at most 2^-1075 (times a further factor <= m_k if it is one of the
+// minor's), below 2^-120 of the bound >= 2^-948 in all, inside the slack; a zero m_k makes the
+// determinant exactly zero (a rounded difference is zero only if the coordinates are equal).
+// Otherwise, or when the bound does not certify the sign, the exact orient3d (expansions, big
+// integers) decides. narrow_phase.cpp is compiled with -ffp-contract=off, so no multiply-add fusion
+// changes that operation tree.
 struct TetShape {
-  Tet x;
-  std::array<Vec3, 4> normal;
-  std::array<double, 4> lo, hi;  // the tet's own extent along normal j
-  std::array<double, 4> norm1;   // |normal_j|_1
-  double magnitude = 0.0;        // max |coordinate| of x; NaN or > 2^250: no filter
+  Tet x;                          // positively oriented when orientation != 0
+  int orientation = 0;            // the exact sign of orient3d(t) of the tet as given
+  std::array<Vec3, 4> normal;     // outward (for orientation != 0) face normals n_j
+  std::array<Vec3, 4> face_span;  // max(|x_k - x_i|, |x_l - x_i|) per axis, face j
+  std::array<double, 4> lo, hi;   // the tet's own extent along normal j
+  std::array<double, 4> norm1;    // |normal_j|_1
+  double magnitude = 0.0;         // max |coordinate| of x; NaN or > 2^250: no filter
 };
 TetShape tet_shape(const Tet& t);
 
 // True only if the closed tets are disjoint (certified, see TetShape); false: undecided.
 bool tets_separated(const TetShape& a, const TetShape& b);
 
-// tets_intersect(a.x, b.x), the filter first.
+// What tets_intersect_exact did, for tests: face signs the bound did not certify.
+struct TetTestStats {
+  long face_sign_fallbacks = 0;
+};
+
+// Whether the closed tets intersect (exact), from the per-tet data: the face signs as above,
+// a vertex of one inside all four faces of the other returns true and a face with all four
+// of the other's vertices strictly outside false, as soon as either is known; then the edge
+// stage of tets_intersect(Tet, Tet). Tets of zero volume go to tets_intersect(Tet, Tet).
+bool tets_intersect_exact(const TetShape& a, const TetShape& b, TetTestStats* stats = nullptr);
+
+// The same, the separating-plane filter first.
 inline bool tets_intersect(const TetShape& a, const TetShape& b) {
-  return !tets_separated(a, b) && tets_intersect(a.x, b.x);
+  return !tets_separated(a, b) && tets_intersect_exact(a, b);
 }
 
 // Whether the closed segment pq and the closed triangle (t0, t1, t2) intersect (exact).
