@@ -131,6 +131,8 @@ TEST(CollisionCgalOracle, TetTetEqualsCgalExactAnswer) {
     EXPECT_FALSE(rejected && expected) << names[kind] << " pair " << trial << " rejected";
     EXPECT_EQ(tets_separated(sb, sa), rejected) << "filter not symmetric: " << trial;
     EXPECT_EQ(tets_intersect(sa, sb), expected) << "filtered test: " << trial;
+    EXPECT_EQ(tets_intersect_exact(sa, sb), expected) << "per-tet data: " << trial;
+    EXPECT_EQ(tets_intersect_exact(sb, sa), expected) << "per-tet data: " << trial;
     t.filter_rejected += rejected;
   }
   for (int k = 0; k < 4; ++k) {
@@ -146,6 +148,65 @@ TEST(CollisionCgalOracle, TetTetEqualsCgalExactAnswer) {
     EXPECT_LT(kinds[k].intersecting, kinds[k].tried - kinds[k].tried / 20) << names[k];
   }
   std::printf("tet-tet degenerate pairs skipped %ld\n", degenerate_skipped);
+}
+
+// Pairs whose face signs are within round-off of zero, so that the face signs' bound cannot
+// certify them and tets_intersect_exact falls back to the exact orient3d: a random tet b and
+// a tet a with a face or a vertex in a face plane of b (affine combinations of that face's
+// vertices, rounded: on the plane up to round-off), in half of the pairs moved by an ulp or
+// 2^-40, or a face of b shared outright. Every answer must equal CGAL's and the plain test's,
+// and the fallback must have been taken (else these pairs would not test it).
+TEST(CollisionCgalOracle, TetTetWithFaceSignsAtRoundOffEqualsCgal) {
+  Generator gen(31);
+  std::uniform_real_distribution<double> weight(-0.5, 1.5);
+  std::uniform_int_distribution<int> face(0, 3), kind(0, 2), coin(0, 1);
+  constexpr int kFace[4][3] = {{1, 2, 3}, {0, 3, 2}, {0, 1, 3}, {0, 2, 1}};
+  long tried = 0, intersecting = 0, pairs_with_fallback = 0;
+  TetTestStats total;
+  for (int trial = 0; trial < 6000; ++trial) {
+    Tet b;
+    for (Vec3& v : b) v = gen.random();
+    const auto& f = kFace[face(gen.engine())];
+    const auto in_plane = [&] {
+      const double w1 = weight(gen.engine()), w2 = weight(gen.engine());
+      return Vec3((1 - w1 - w2) * b[f[0]] + w1 * b[f[1]] + w2 * b[f[2]]);
+    };
+    Tet a;
+    for (Vec3& v : a) v = gen.random();
+    switch (kind(gen.engine())) {
+      case 0:  // a vertex in the plane
+        a[0] = in_plane();
+        break;
+      case 1:  // a face in the plane (coplanar faces)
+        for (int k = 0; k < 3; ++k) a[k] = in_plane();
+        break;
+      default:  // b's face shared
+        for (int k = 0; k < 3; ++k) a[k] = b[f[k]];
+        break;
+    }
+    if (coin(gen.engine()) == 1) {
+      for (Vec3& v : a) v = gen.perturbed(v);
+    }
+    if (degenerate(a) || degenerate(b)) continue;
+    const bool expected = CGAL::do_intersect(to_cgal(a), to_cgal(b));
+    ++tried;
+    intersecting += expected;
+    TetTestStats stats;
+    const TetShape sa = tet_shape(a), sb = tet_shape(b);
+    EXPECT_EQ(tets_intersect_exact(sa, sb, &stats), expected) << "trial " << trial;
+    EXPECT_EQ(tets_intersect_exact(sb, sa, &stats), expected) << "trial " << trial;
+    EXPECT_EQ(tets_intersect(a, b), expected) << "plain, trial " << trial;
+    EXPECT_EQ(tets_intersect(sa, sb), expected) << "filtered, trial " << trial;
+    pairs_with_fallback += stats.face_sign_fallbacks > 0;
+    total.face_sign_fallbacks += stats.face_sign_fallbacks;
+  }
+  std::printf("round-off pairs tried %ld  intersecting %ld  with a fallback %ld  fallbacks %ld\n",
+              tried, intersecting, pairs_with_fallback, total.face_sign_fallbacks);
+  EXPECT_GT(tried, 5000);
+  EXPECT_GT(intersecting, tried / 10);
+  EXPECT_LT(intersecting, tried - tried / 10);
+  // Most pairs put a sign at round-off where the test gets to it (an early return may come first).
+  EXPECT_GT(pairs_with_fallback, tried / 4);
 }
 
 TEST(CollisionCgalOracle, FlatTetsEqualTheirTrianglesInCgal) {
@@ -194,6 +255,8 @@ TEST(CollisionCgalOracle, FlatTetsEqualTheirTrianglesInCgal) {
     intersecting += expected;
     EXPECT_EQ(tets_intersect(a, b), expected) << "trial " << trial;
     EXPECT_EQ(tets_intersect(b, a), expected) << "trial " << trial;
+    EXPECT_EQ(tets_intersect_exact(tet_shape(a), tet_shape(b)), expected) << "trial " << trial;
+    EXPECT_EQ(tets_intersect_exact(tet_shape(b), tet_shape(a)), expected) << "trial " << trial;
     const bool rejected = tets_separated(tet_shape(a), tet_shape(b));
     EXPECT_FALSE(rejected && expected) << "flat pair " << trial << " rejected";
     filter_rejected += rejected;

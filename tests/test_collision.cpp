@@ -708,6 +708,36 @@ TEST(CollisionNarrowPhase, TetTetOnHandMadeConfigurations) {
   EXPECT_TRUE(tets_intersect(flat, flat));
 }
 
+// The exact test on the per-tet data: the face signs' bound decides the clear signs and the
+// exact orient3d the ones at round-off, and the answers are the plain test's.
+TEST(CollisionNarrowPhase, TetTetOnPerTetDataFallsBackOnlyAtRoundOff) {
+  const Tet b = {Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(0, 0, 1)};
+  const auto with_vertex = [](Vec3 p) {
+    return Tet{p, p + Vec3(0.3, 0.4, 0.5), p + Vec3(0.5, 0.1, 0.4), p + Vec3(0.2, 0.6, 0.1)};
+  };
+  const auto run = [&](const Tet& a, TetTestStats& stats) {
+    const bool found = tets_intersect_exact(tet_shape(a), tet_shape(b), &stats);
+    EXPECT_EQ(found, tets_intersect(a, b));
+    return found;
+  };
+  // Far inside or far outside b's slanted face x + y + z = 1: every sign clear, no fallback.
+  TetTestStats clear;
+  EXPECT_TRUE(run(with_vertex(Vec3(0.1, 0.1, 0.1)), clear));
+  EXPECT_FALSE(run(with_vertex(Vec3(0.6, 0.6, 0.6)), clear));
+  EXPECT_EQ(clear.face_sign_fallbacks, 0);
+  // A vertex on that face up to round-off (0.1 + 0.2 + 0.7 in doubles is 1 only after
+  // rounding; the exact sign decides which side it is on): the bound cannot certify it.
+  for (const Vec3& p : {Vec3(0.1, 0.2, 0.7), Vec3(std::nextafter(0.1, 1.0), 0.2, 0.7),
+                        Vec3(std::nextafter(0.1, 0.0), 0.2, 0.7)}) {
+    TetTestStats at_round_off;
+    run(with_vertex(p), at_round_off);
+    EXPECT_GT(at_round_off.face_sign_fallbacks, 0) << p.transpose();
+  }
+  // b against itself: every face shared, touching everywhere.
+  TetTestStats shared;
+  EXPECT_TRUE(run(b, shared));
+}
+
 // ---- response --------------------------------------------------------------------------------
 
 struct Contact {
