@@ -14,8 +14,15 @@
 //   tet_pair_phase_hashed dense_cells = false; the layout before the dense one), for the
 //                         comparison in one run; counter dense: the layout the run had
 //   vertex_in_tet         the narrow phase per candidate: barycentric test, exact signs
-//   tet_tet, tet_tet_cgal the exact tet-tet test per candidate pair, ours and CGAL's
-//                         do_intersect with its filtered kernel (Epick)
+//   tet_tet, tet_tet_cgal the exact tet-tet test per candidate pair, ours (the plain form:
+//                         every face sign by orient3d) and CGAL's do_intersect with its
+//                         filtered kernel (Epick)
+//   tet_tet_shapes        the same pairs as detection tests them: the separating-plane filter,
+//                         then the exact test on the per-tet data (TetShape: orientation, face
+//                         normals; computed outside the clock, as detection does once a tet)
+//   tet_tet_shapes_unfiltered  the exact test on the per-tet data alone (the filter fused away)
+//   tet_tet_exact_plain,  the pairs the filter leaves (detection's tet_exact_tests): the plain
+//   tet_tet_exact_shapes  exact test and the one on the per-tet data
 //   orient3d, orient3d_cgal  one predicate call, in general position and on a lattice
 //   response              naive and consistent penalty forces, per penetrating point
 //   detection             two bodies of N tets each pressed into each other, 3 cells deep or
@@ -284,17 +291,66 @@ void vertex_in_tet(benchmark::State& state) {
   state.counters["hit_fraction"] = static_cast<double>(hits) / c.vertex_tet.size();
 }
 
-void tet_tet(benchmark::State& state) {
-  const Candidates c = candidates_of(state.range(0));
+// `test(k)` on every pair k of `count`: ns a test and the share that intersects.
+template <class Test>
+void time_tet_tests(benchmark::State& state, std::size_t count, Test&& test) {
   std::size_t hits = 0;
   const double seconds = timed(state, [&] {
     hits = 0;
-    for (const auto& [a, b] : c.tet_tet) hits += tets_intersect(a, b);
+    for (std::size_t k = 0; k < count; ++k) hits += test(k);
     benchmark::DoNotOptimize(hits);
   });
-  per_item(state, "ns_per_test", static_cast<double>(c.tet_tet.size()), seconds);
-  state.counters["tests"] = static_cast<double>(c.tet_tet.size());
-  state.counters["hit_fraction"] = static_cast<double>(hits) / c.tet_tet.size();
+  per_item(state, "ns_per_test", static_cast<double>(count), seconds);
+  state.counters["tests"] = static_cast<double>(count);
+  state.counters["hit_fraction"] = static_cast<double>(hits) / count;
+}
+
+// The candidates' tets with their per-tet data (detection computes it once a tet; here once a
+// pair, outside the clock), all of them or only those the separating-plane filter leaves.
+std::vector<std::pair<TetShape, TetShape>> shaped_pairs(const Candidates& c, bool filtered) {
+  std::vector<std::pair<TetShape, TetShape>> r;
+  for (const auto& [a, b] : c.tet_tet) {
+    const TetShape sa = tet_shape(a), sb = tet_shape(b);
+    if (!filtered || !tets_separated(sa, sb)) r.push_back({sa, sb});
+  }
+  return r;
+}
+
+// Every candidate: the plain test (every face sign by orient3d), and the filter then the
+// exact test on the per-tet data (what detection does a candidate).
+void tet_tet(benchmark::State& state) {
+  const Candidates c = candidates_of(state.range(0));
+  time_tet_tests(state, c.tet_tet.size(), [&](std::size_t k) {
+    return tets_intersect(c.tet_tet[k].first, c.tet_tet[k].second);
+  });
+}
+void tet_tet_shapes(benchmark::State& state) {
+  const auto pairs = shaped_pairs(candidates_of(state.range(0)), false);
+  time_tet_tests(state, pairs.size(),
+                 [&](std::size_t k) { return tets_intersect(pairs[k].first, pairs[k].second); });
+}
+
+// The exact test alone on every candidate (the filter fused into its face signs).
+void tet_tet_shapes_unfiltered(benchmark::State& state) {
+  const auto pairs = shaped_pairs(candidates_of(state.range(0)), false);
+  time_tet_tests(state, pairs.size(), [&](std::size_t k) {
+    return tets_intersect_exact(pairs[k].first, pairs[k].second);
+  });
+}
+
+// The pairs the filter leaves (detection's tet_exact_tests): the plain exact test against
+// the exact test on the per-tet data.
+void tet_tet_exact_plain(benchmark::State& state) {
+  const auto pairs = shaped_pairs(candidates_of(state.range(0)), true);
+  time_tet_tests(state, pairs.size(), [&](std::size_t k) {
+    return tets_intersect(pairs[k].first.x, pairs[k].second.x);
+  });
+}
+void tet_tet_exact_shapes(benchmark::State& state) {
+  const auto pairs = shaped_pairs(candidates_of(state.range(0)), true);
+  time_tet_tests(state, pairs.size(), [&](std::size_t k) {
+    return tets_intersect_exact(pairs[k].first, pairs[k].second);
+  });
 }
 
 #ifdef ODESTUDY_HAVE_CGAL
@@ -422,6 +478,10 @@ BENCHMARK(tet_pair_phase)->Apply(broad_sizes);
 BENCHMARK(tet_pair_phase_hashed)->Apply(broad_sizes);
 BENCHMARK(vertex_in_tet)->Apply(narrow_sizes);
 BENCHMARK(tet_tet)->Apply(narrow_sizes);
+BENCHMARK(tet_tet_shapes)->Apply(narrow_sizes);
+BENCHMARK(tet_tet_shapes_unfiltered)->Apply(narrow_sizes);
+BENCHMARK(tet_tet_exact_plain)->Apply(narrow_sizes);
+BENCHMARK(tet_tet_exact_shapes)->Apply(narrow_sizes);
 #ifdef ODESTUDY_HAVE_CGAL
 BENCHMARK(tet_tet_cgal)->Apply(narrow_sizes);
 #endif
