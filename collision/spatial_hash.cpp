@@ -48,9 +48,24 @@ void BoxPairHash::seal(double max_extent) {
       continue;
     }
     corner_[k] = hash_.cell_of(box.lo);
-    hash_.insert(corner_[k], k, box);
+    hash_.insert(corner_[k], k);
   }
   hash_.seal();
+  SortedBoxes& s = sorted_;
+  s.cell.clear();
+  s.item.clear();
+  for (int a = 0; a < 3; ++a) {
+    s.lo[a].clear();
+    s.hi[a].clear();
+  }
+  hash_.for_each_entry([&](const Cell& c, std::uint32_t k, NoPayload) {
+    s.cell.push_back(c);
+    s.item.push_back(k);
+    for (int a = 0; a < 3; ++a) {
+      s.lo[a].push_back(items_[k].box.lo[a]);
+      s.hi[a].push_back(items_[k].box.hi[a]);
+    }
+  });
 }
 
 std::size_t next_prime(std::size_t n) {

@@ -92,13 +92,16 @@ struct Aabb {
     lo = lo.cwiseMin(p);
     hi = hi.cwiseMax(p);
   }
+  // Both tests combine their comparisons with & rather than &&: one branch on the answer,
+  // not one on each comparison (in the broad phases' loops, where the answers are mixed,
+  // each branch is a likely misprediction). The same answer, NaN included.
   bool contains(const Eigen::Vector3d& p) const {
-    return lo.x() <= p.x() && p.x() <= hi.x() && lo.y() <= p.y() && p.y() <= hi.y() &&
-           lo.z() <= p.z() && p.z() <= hi.z();
+    return (lo.x() <= p.x()) & (p.x() <= hi.x()) & (lo.y() <= p.y()) & (p.y() <= hi.y()) &
+           (lo.z() <= p.z()) & (p.z() <= hi.z());
   }
   bool overlaps(const Aabb& b) const {
-    return lo.x() <= b.hi.x() && b.lo.x() <= hi.x() && lo.y() <= b.hi.y() && b.lo.y() <= hi.y() &&
-           lo.z() <= b.hi.z() && b.lo.z() <= hi.z();
+    return (lo.x() <= b.hi.x()) & (b.lo.x() <= hi.x()) & (lo.y() <= b.hi.y()) &
+           (b.lo.y() <= hi.y()) & (lo.z() <= b.hi.z()) & (b.lo.z() <= hi.z());
   }
 };
 
@@ -192,7 +195,16 @@ class BasicSpatialHash {
       if (entries_[e].cell == c) f(entries_[e].id, entries_[e].payload);
     }
   }
-  // f(cell, id, payload) for every entry.
+  // The entries of cell c's bucket as positions [first, last) in for_each_entry's order (after
+  // seal(): sorted by bucket). With the hash the run may hold entries of other cells that
+  // share the bucket: the caller compares their cells. Empty when the bucket is.
+  std::array<std::uint32_t, 2> bucket_run(const Cell& c) const {
+    assert(sealed_);
+    const std::uint32_t slot = slot_of(c);
+    if (slot == kNoSlot || buckets_[slot].stamp != now_) return {0, 0};
+    return {buckets_[slot].start, buckets_[slot].start + buckets_[slot].count};
+  }
+  // f(cell, id, payload) for every entry (after seal(), in bucket order).
   template <class F>
   void for_each_entry(F&& f) const {
     for (const Entry& e : entries_) f(e.cell, e.id, e.payload);
@@ -364,6 +376,13 @@ class BoxHash {
 // stored once, a query walks about a third of the entries, and no pair is found twice.
 // Boxes wider than `max_extent` (stretched tets) or far out (|coordinate| >= 2^29 L') are not
 // hashed: they are checked against every box directly, so they cannot blow up the cell size.
+//
+// The walk's layout: after the hash's sort, the hashed boxes are copied in bucket order into
+// separate arrays (cell, the six bounds, the index), and a query sweeps a bucket's run
+// evaluating each entry's cell and overlap tests without a branch, writing the indices of
+// the hits into a small buffer (advanced by the test's answer) that it then reports. Of the
+// entries a query sweeps about a third overlap (a jittered box mesh); a branch on each answer
+// would be mispredicted that often. The same pairs in the same order as one test an entry.
 class BoxPairHash {
  public:
   struct Item {
@@ -394,13 +413,76 @@ class BoxPairHash {
   void for_each_overlapping_pair(F&& f) const;
 
  private:
-  // Entries carry a copy of the box: a query's overlap tests read what it has just loaded.
-  BasicSpatialHash<Aabb> hash_;
+  // The hashed boxes in bucket order (the hash's runs index these arrays).
+  struct SortedBoxes {
+    std::vector<Cell> cell;
+    std::array<std::vector<double>, 3> lo, hi;
+    std::vector<std::uint32_t> item;
+  };
+  // Entries [first, last) of the sorted boxes, holding the runs of the cells x_lo..x_hi of
+  // row (y, z), each run once (and maybe entries of other cells, which the sweep skips).
+  struct RowRange {
+    std::uint32_t first, last;
+    std::int32_t y, z, x_lo, x_hi;
+  };
+  // f(k, m) for every box m of the cells x_lo..x_hi of row (y, z) that overlaps `box`, and in
+  // k's own cell only m > k. Consecutive runs (a row in the dense layout) are swept as one.
+  template <class F>
+  void report_row(std::uint32_t k, const Aabb& box, const Cell& own, std::int32_t y, std::int32_t z,
+                  std::int32_t x_lo, std::int32_t x_hi, F& f) const;
+  template <class F>
+  void report_range(std::uint32_t k, const Aabb& box, const Cell& own, const RowRange& r,
+                    F& f) const;
+
+  SpatialHash hash_;
+  SortedBoxes sorted_;
   std::vector<Item> items_;
   std::vector<std::uint32_t> oversized_;      // increasing
   std::vector<std::uint8_t> oversized_flag_;  // per item
   std::vector<Cell> corner_;                  // per item: the cell of its lower corner
 };
+
+template <class F>
+void BoxPairHash::report_range(std::uint32_t k, const Aabb& box, const Cell& own, const RowRange& r,
+                               F& f) const {
+  const SortedBoxes& s = sorted_;
+  constexpr std::uint32_t kChunk = 64;
+  std::array<std::uint32_t, kChunk> hits;
+  for (std::uint32_t begin = r.first; begin < r.last; begin += kChunk) {
+    const std::uint32_t end = std::min(r.last, begin + kChunk);
+    std::uint32_t n = 0;
+    for (std::uint32_t e = begin; e < end; ++e) {
+      const std::uint32_t m = s.item[e];
+      const Cell& c = s.cell[e];
+      const bool hit = (c.y == r.y) & (c.z == r.z) & (r.x_lo <= c.x) & (c.x <= r.x_hi) &
+                       (!(c == own) | (m > k)) & (s.lo[0][e] <= box.hi.x()) &
+                       (box.lo.x() <= s.hi[0][e]) & (s.lo[1][e] <= box.hi.y()) &
+                       (box.lo.y() <= s.hi[1][e]) & (s.lo[2][e] <= box.hi.z()) &
+                       (box.lo.z() <= s.hi[2][e]);
+      hits[n] = m;
+      n += hit;
+    }
+    for (std::uint32_t i = 0; i < n; ++i) f(k, hits[i]);
+  }
+}
+
+template <class F>
+void BoxPairHash::report_row(std::uint32_t k, const Aabb& box, const Cell& own, std::int32_t y,
+                             std::int32_t z, std::int32_t x_lo, std::int32_t x_hi, F& f) const {
+  RowRange r{0, 0, y, z, 0, -1};
+  for (std::int32_t x = x_lo; x <= x_hi; ++x) {
+    const auto [first, last] = hash_.bucket_run({x, y, z});
+    if (first == last) continue;
+    if (first == r.last && r.x_lo <= r.x_hi) {
+      r.last = last;  // the next bucket in memory (the dense layout's row): one sweep
+      r.x_hi = x;
+      continue;
+    }
+    if (r.x_lo <= r.x_hi) report_range(k, box, own, r, f);
+    r = {first, last, y, z, x, x};
+  }
+  if (r.x_lo <= r.x_hi) report_range(k, box, own, r, f);
+}
 
 template <class F>
 void BoxPairHash::for_each_overlapping_pair(F&& f) const {
@@ -422,13 +504,7 @@ void BoxPairHash::for_each_overlapping_pair(F&& f) const {
     const Cell hi = hash_.cell_of(box.hi);
     for (std::int32_t z = own.z; z <= hi.z; ++z) {
       for (std::int32_t y = z == own.z ? own.y : lo.y; y <= hi.y; ++y) {
-        for (std::int32_t x = z == own.z && y == own.y ? own.x : lo.x; x <= hi.x; ++x) {
-          const Cell c{x, y, z};
-          const bool same = c == own;
-          hash_.for_each_in_cell(c, [&](std::uint32_t m, const Aabb& other) {
-            if ((!same || m > k) && other.overlaps(box)) f(k, m);
-          });
-        }
+        report_row(k, box, own, y, z, z == own.z && y == own.y ? own.x : lo.x, hi.x, f);
       }
     }
   }
