@@ -165,8 +165,9 @@ class CollisionDetector {
   DetectionSettings settings_;
   PointHash points_;
   BoxPairHash tet_boxes_;
-  std::vector<std::uint32_t> tet_slot_id_;  // the global tet of each slot
-  std::vector<TetShape> tet_shapes_;        // per slot, when detect() filters
+  std::vector<std::uint32_t> tet_slot_id_;                       // the global tet of each slot
+  std::vector<std::array<std::uint32_t, 4>> tet_slot_vertices_;  // its global vertices
+  std::vector<TetShape> tet_shapes_;                             // per slot, when detect() filters
   // visit(slot_a, slot_b) for every candidate tet pair, slot_a the tet whose pairs come one
   // after another; slots index tet_slot_id_ and tet_shapes_ (the inserted tets, in order).
   template <class Visit>
@@ -246,6 +247,7 @@ void CollisionDetector::for_each_tet_pair_slots(std::span<const BodyState> bodie
   prepare(bodies);
   tet_boxes_.clear();
   tet_slot_id_.clear();
+  tet_slot_vertices_.clear();
   tet_shapes_.clear();
   for (std::size_t b = 0; b < bodies.size(); ++b) {
     const BodyState& body = bodies[b];
@@ -256,6 +258,10 @@ void CollisionDetector::for_each_tet_pair_slots(std::span<const BodyState> bodie
       if (body.self_collision || overlaps_other_body_box(b, box)) {
         tet_boxes_.insert(static_cast<std::uint32_t>(tet_slot_id_.size()), box);
         tet_slot_id_.push_back(tet_offset_[b] + t);
+        const auto& vertices = body.body->tets()[t];
+        tet_slot_vertices_.push_back(
+            {vertex_offset_[b] + vertices[0], vertex_offset_[b] + vertices[1],
+             vertex_offset_[b] + vertices[2], vertex_offset_[b] + vertices[3]});
         if (shapes) tet_shapes_.push_back(tet_shape(tet));
       }
     }
@@ -263,20 +269,31 @@ void CollisionDetector::for_each_tet_pair_slots(std::span<const BodyState> bodie
   // Wider boxes than 4 cells (stretched tets) are checked against all: one such tet must not
   // set the cell size for all.
   tet_boxes_.seal(4.0 * points_.cell_size());
-  std::uint32_t marked = ~std::uint32_t{0};
+  // The pairs of one slot k come one after another: its body and marks are set up once.
+  std::uint32_t current = ~std::uint32_t{0}, body_a = 0, first = 0, count = 0;
+  bool self = false, marked = false;
   tet_boxes_.for_each_overlapping_pair([&](std::uint32_t k, std::uint32_t m) {
-    const std::uint32_t a = tet_slot_id_[k], c = tet_slot_id_[m];
-    const std::uint32_t ba = tet_body_[a], bc = tet_body_[c];
-    if (ba == bc) {
-      if (!bodies[ba].self_collision) return;
-      // Excluded when a vertex of c is one of a's excluded vertices (marked once for a's
-      // pairs, which come one after another; the exclusion is symmetric).
-      const std::uint32_t ta = a - tet_offset_[ba], tc = c - tet_offset_[bc];
-      if (marked != k) mark_excluded(ba, *bodies[ba].body, ta);
-      marked = k;
-      for (std::uint32_t w : bodies[ba].body->tets()[tc]) {
-        if (excluded_mark_[vertex_offset_[ba] + w] == mark_stamp_) return;
-      }
+    if (k != current) {
+      current = k;
+      body_a = tet_body_[tet_slot_id_[k]];
+      first = vertex_offset_[body_a];
+      count = vertex_offset_[body_a + 1] - first;
+      self = bodies[body_a].self_collision;
+      marked = false;
+    }
+    // m's global vertices, read from one array: whether m is of k's body (its vertex ids in
+    // the body's range) and, if so, whether one is among k's excluded vertices (the exclusion
+    // is symmetric, so the side that finds the pair does not matter).
+    const std::array<std::uint32_t, 4>& vm = tet_slot_vertices_[m];
+    if (vm[0] - first < count) {
+      if (!self) return;
+      if (!marked)
+        mark_excluded(body_a, *bodies[body_a].body, tet_slot_id_[k] - tet_offset_[body_a]);
+      marked = true;
+      const std::uint32_t* mark = excluded_mark_.data();
+      if ((mark[vm[0]] == mark_stamp_) | (mark[vm[1]] == mark_stamp_) |
+          (mark[vm[2]] == mark_stamp_) | (mark[vm[3]] == mark_stamp_))
+        return;
     }
     visit(k, m);
   });

@@ -571,6 +571,77 @@ TEST(CollisionBroadPhase, EqualsBruteForceOverTableAndCellSizes) {
   }
 }
 
+TEST(CollisionBroadPhase, CandidatesAreExactlyTheBoxHitsNotExcluded) {
+  // Not only a superset of the hits: the tet-pair candidates are exactly the pairs of tets
+  // whose boxes overlap, less a self-colliding body's excluded pairs (excluded_tet_pair), and
+  // the vertex candidates exactly the (vertex, tet) pairs in the tet's box, less the excluded
+  // ones; checked against all pairs, both skip rules, both layouts. The scenes: a crumpled
+  // body testing itself and a body that does not (its own pairs never candidates), and two
+  // bodies that test themselves.
+  std::size_t excluded = 0, own_kept = 0;  // overlapping own pairs dropped and kept
+  for (const Scene& scene : broad_phase_scenes()) {
+    for (std::size_t flip = 0; flip < 2; ++flip) {
+      Scene s = scene;
+      if (flip == 1) s.self[1] = !s.self[1];
+      const std::vector<BodyState> bodies = s.states();
+      for (SelfSkip skip : {SelfSkip::one_ring, SelfSkip::own_vertices}) {
+        std::set<TetPair> expected_pairs;
+        std::set<VertexTetPair> expected_vertices;
+        for (std::uint32_t ba = 0; ba < bodies.size(); ++ba) {
+          for (std::uint32_t ta = 0; ta < bodies[ba].body->tets().size(); ++ta) {
+            const Aabb box = box_of(tet_positions(bodies[ba], ta));
+            for (std::uint32_t bb = 0; bb < bodies.size(); ++bb) {
+              const bool own = bb == ba;
+              if (own && !bodies[ba].self_collision) continue;
+              for (std::uint32_t tb = own ? ta + 1 : 0;
+                   bb >= ba && tb < bodies[bb].body->tets().size(); ++tb) {
+                if (!box.overlaps(box_of(tet_positions(bodies[bb], tb)))) continue;
+                if (own && excluded_tet_pair(*bodies[ba].body, skip, ta, tb)) {
+                  ++excluded;
+                  continue;
+                }
+                expected_pairs.insert({ba, ta, bb, tb});
+              }
+              for (std::uint32_t v = 0; v < bodies[bb].body->vertex_count(); ++v) {
+                if (own && excluded_vertex_tet(*bodies[ba].body, skip, v, ta)) continue;
+                if (box.contains(vertex_position(bodies[bb].x, v)))
+                  expected_vertices.insert({ba, ta, bb, v});
+              }
+            }
+          }
+        }
+        for (bool dense : {true, false}) {
+          const std::string where = s.name + (flip ? ", self flipped" : "") +
+                                    (skip == SelfSkip::one_ring ? ", one ring" : ", own vertices") +
+                                    (dense ? ", dense" : ", hashed");
+          CollisionDetector detector({.self_skip = skip, .dense_cells = dense});
+          std::set<TetPair> pairs;
+          std::size_t visits = 0;
+          detector.for_each_tet_pair_candidate(
+              bodies, [&](std::uint32_t ba, std::uint32_t ta, std::uint32_t bb, std::uint32_t tb) {
+                pairs.insert({ba, ta, bb, tb});
+                ++visits;
+              });
+          EXPECT_EQ(visits, pairs.size()) << "a pair twice: " << where;
+          EXPECT_EQ(pairs, expected_pairs) << where;
+          std::set<VertexTetPair> vertices;
+          detector.for_each_vertex_tet_candidate(
+              bodies, [&](std::uint32_t bt, std::uint32_t t, const Tet&, std::uint32_t bv,
+                          std::uint32_t v, const Vec3&) {
+                vertices.insert({bt, t, bv, v});
+              });
+          EXPECT_EQ(vertices, expected_vertices) << where;
+        }
+        own_kept += std::count_if(expected_pairs.begin(), expected_pairs.end(),
+                                  [](const TetPair& p) { return p.body_a == p.body_b; });
+      }
+    }
+  }
+  // The rule drops pairs and keeps some of one body: neither part is vacuous.
+  EXPECT_GT(excluded, 100u);
+  EXPECT_GT(own_kept, 10u);
+}
+
 TEST(CollisionBroadPhase, DenseAndHashedLayoutsVisitTheSameCandidatesInTheSameOrder) {
   // The dense layout changes where a cell's entries lie, not which or in what order: both
   // broad phases must visit the same (vertex, tet) and tet-pair candidates in the same order,
