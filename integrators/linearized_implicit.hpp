@@ -40,10 +40,12 @@
 #pragma once
 
 #include <cmath>
+#include <optional>
 #include <vector>
 
 #include "odestudy/integrators/integrator.hpp"
 #include "odestudy/integrators/sparse_cholesky.hpp"
+#include "odestudy/problems/network/parallel.hpp"
 #include "odestudy/problems/registry.hpp"
 
 namespace odestudy {
@@ -75,6 +77,7 @@ void update_direction(double beta, CRef z, VRef p);
 // Scratch vectors of preconditioned_cg, sized once.
 struct CgWorkspace {
   Vec r, z, p, Ap;
+  ThreadChoice threads;  // of the iterations, chosen by timing them (parallel.hpp)
   void resize(Eigen::Index n) {
     r.resize(n);
     z.resize(n);
@@ -117,21 +120,28 @@ CgResult preconditioned_cg_with(const ApplyA& apply_A, const ApplyP& apply_P, CR
     result.outcome = outcome;
     return result;
   };
-  while (result.iterations < max_iterations) {
+  // One iteration; an outcome when it ends the solve.
+  auto iterate = [&]() -> std::optional<CgResult::Outcome> {
     apply_A(w.p, w.Ap);  // Ap = A p, the bottleneck
     ++result.iterations;
     const double pAp = cg_kernels::dot(w.p, w.Ap);
     if (!(pAp > 0.0)) {  // A p has no positive curvature along p
       result.curvature = pAp;
-      return finish(CgResult::Outcome::not_positive_definite);
+      return CgResult::Outcome::not_positive_definite;
     }
     const double alpha = rz / pAp;  // step length along p
     const double r_norm2 = cg_kernels::update_solution(alpha, w.p, w.Ap, x, w.r);
     result.relative_residual = std::sqrt(r_norm2);
-    if (r_norm2 < threshold) return finish(CgResult::Outcome::converged);
+    if (r_norm2 < threshold) return CgResult::Outcome::converged;
     const double rz_new = apply_P(w.r, w.z);
     cg_kernels::update_direction(rz_new / rz, w.z, w.p);  // beta = r+.z+ / r.z
     rz = rz_new;
+    return std::nullopt;
+  };
+  while (result.iterations < max_iterations) {
+    std::optional<CgResult::Outcome> outcome;
+    with_chosen_threads(w.threads, [&] { outcome = iterate(); });
+    if (outcome) return finish(*outcome);
   }
   return finish(CgResult::Outcome::max_iterations);
 }

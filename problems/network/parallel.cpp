@@ -3,6 +3,7 @@
 #include <Eigen/Core>
 
 #include <algorithm>
+#include <chrono>
 #include <cstdlib>
 
 #if defined(__linux__)
@@ -23,10 +24,59 @@ int& threads() {
   return count;
 }
 
+double steady_seconds() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+KernelClock& clock() {
+  static KernelClock c = steady_seconds;
+  return c;
+}
+
 }  // namespace
+
+void set_kernel_clock(KernelClock c) {
+  clock() = c != nullptr ? c : steady_seconds;
+}
+
+double kernel_clock() {
+  return clock()();
+}
 
 int kernel_threads() {
   return threads();
+}
+
+int ThreadChoice::next(int most) const {
+  return narrow_ != probing() ? 1 : most;
+}
+
+void ThreadChoice::record(double seconds) {
+  ++calls_;
+  if (calls_ <= interval_) {
+    if (calls_ > interval_ - kWindow) chosen_time_ += seconds;
+    return;
+  }
+  probe_time_ += seconds;
+  if (calls_ < interval_ + kWindow) return;
+  if (probe_time_ < chosen_time_) {
+    narrow_ = !narrow_;
+    interval_ = kFirstInterval;
+  } else {
+    interval_ = std::min(2 * interval_, kLongestInterval);
+  }
+  calls_ = 0;
+  chosen_time_ = probe_time_ = 0.0;
+}
+
+ScopedKernelThreads::ScopedKernelThreads(int count) : saved_(threads()) {
+  threads() = count;
+  Eigen::setNbThreads(count);
+}
+
+ScopedKernelThreads::~ScopedKernelThreads() {
+  threads() = saved_;
+  Eigen::setNbThreads(saved_);
 }
 
 void use_passive_waiting(char** argv) {

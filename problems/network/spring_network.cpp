@@ -308,74 +308,76 @@ void SpringNetwork::for_each_particle(const Body& body) const {
 }
 
 void SpringNetwork::eval_force(double t, CRef x, CRef v, VRef f) const {
-  const double* xs = x.data();
-  const double* vs = v.data();
-  double* fs = f.data();
-  const double* m = d_.masses.data();
-  const double g = d_.g;
-  const KernelSprings& ks = kernel_springs_;
-  const std::int32_t* is = ks.i.data();
-  const std::int32_t* js = ks.j.data();
-  const double* k = ks.k.data();
-  const double* kd = ks.kd.data();
-  const double* l0 = ks.l0.data();
-  for_each_particle([&](Eigen::Index p) { Vec3Map(fs + 3 * p) = Vec3(0.0, 0.0, -m[p] * g); });
-  for_each_spring<3>(
-      [&](std::size_t begin, std::size_t end, double* out) {
-        // The notes' spring-damper force on i, (k (L - l0) + kd (u . r)) r with u = v_j - v_i;
-        // the force on j is its negative. Two springs at a time in the lanes of one register
-        // where there are, the same operations in the same order as one at a time.
-        std::size_t s = begin;
+  with_chosen_threads(force_threads_, [&] {
+    const double* xs = x.data();
+    const double* vs = v.data();
+    double* fs = f.data();
+    const double* m = d_.masses.data();
+    const double g = d_.g;
+    const KernelSprings& ks = kernel_springs_;
+    const std::int32_t* is = ks.i.data();
+    const std::int32_t* js = ks.j.data();
+    const double* k = ks.k.data();
+    const double* kd = ks.kd.data();
+    const double* l0 = ks.l0.data();
+    for_each_particle([&](Eigen::Index p) { Vec3Map(fs + 3 * p) = Vec3(0.0, 0.0, -m[p] * g); });
+    for_each_spring<3>(
+        [&](std::size_t begin, std::size_t end, double* out) {
+          // The notes' spring-damper force on i, (k (L - l0) + kd (u . r)) r with u = v_j - v_i;
+          // the force on j is its negative. Two springs at a time in the lanes of one register
+          // where there are, the same operations in the same order as one at a time.
+          std::size_t s = begin;
 #if ODESTUDY_LANES
-        for (; s + 1 < end; s += 2) {
-          const std::int32_t* i = is + s;
-          const std::int32_t* j = js + s;
-          Lanes d[3], u[3];
-          for (int c = 0; c < 3; ++c) {
-            d[c] = lanes(xs[3 * j[0] + c], xs[3 * j[1] + c]) -
-                   lanes(xs[3 * i[0] + c], xs[3 * i[1] + c]);
-            u[c] = lanes(vs[3 * j[0] + c], vs[3 * j[1] + c]) -
-                   lanes(vs[3 * i[0] + c], vs[3 * i[1] + c]);
+          for (; s + 1 < end; s += 2) {
+            const std::int32_t* i = is + s;
+            const std::int32_t* j = js + s;
+            Lanes d[3], u[3];
+            for (int c = 0; c < 3; ++c) {
+              d[c] = lanes(xs[3 * j[0] + c], xs[3 * j[1] + c]) -
+                     lanes(xs[3 * i[0] + c], xs[3 * i[1] + c]);
+              u[c] = lanes(vs[3 * j[0] + c], vs[3 * j[1] + c]) -
+                     lanes(vs[3 * i[0] + c], vs[3 * i[1] + c]);
+            }
+            Lanes fi[3];
+            spring_force_of(d, u, load(k + s), load(kd + s), load(l0 + s), fi);
+            for (int c = 0; c < 3; ++c)
+              store(fi[c], out + 3 * (s - begin) + c, out + 3 * (s + 1 - begin) + c);
           }
-          Lanes fi[3];
-          spring_force_of(d, u, load(k + s), load(kd + s), load(l0 + s), fi);
-          for (int c = 0; c < 3; ++c)
-            store(fi[c], out + 3 * (s - begin) + c, out + 3 * (s + 1 - begin) + c);
-        }
 #endif
-        for (; s < end; ++s) {
-          const double* xi = xs + 3 * is[s];
-          const double* xj = xs + 3 * js[s];
-          const double* vi = vs + 3 * is[s];
-          const double* vj = vs + 3 * js[s];
-          const double d[3] = {xj[0] - xi[0], xj[1] - xi[1], xj[2] - xi[2]};
-          const double u[3] = {vj[0] - vi[0], vj[1] - vi[1], vj[2] - vi[2]};
-          spring_force_of(d, u, k[s], kd[s], l0[s], out + 3 * (s - begin));
-        }
-      },
-      [&](std::int32_t p, std::size_t /*s*/, const double* fi, bool j_side) {
-        double* fp = fs + 3 * p;
-        if (j_side) {
-          for (int q = 0; q < 3; ++q) fp[q] -= fi[q];
-        } else {
-          for (int q = 0; q < 3; ++q) fp[q] += fi[q];
-        }
+          for (; s < end; ++s) {
+            const double* xi = xs + 3 * is[s];
+            const double* xj = xs + 3 * js[s];
+            const double* vi = vs + 3 * is[s];
+            const double* vj = vs + 3 * js[s];
+            const double d[3] = {xj[0] - xi[0], xj[1] - xi[1], xj[2] - xi[2]};
+            const double u[3] = {vj[0] - vi[0], vj[1] - vi[1], vj[2] - vi[2]};
+            spring_force_of(d, u, k[s], kd[s], l0[s], out + 3 * (s - begin));
+          }
+        },
+        [&](std::int32_t p, std::size_t /*s*/, const double* fi, bool j_side) {
+          double* fp = fs + 3 * p;
+          if (j_side) {
+            for (int q = 0; q < 3; ++q) fp[q] -= fi[q];
+          } else {
+            for (int q = 0; q < 3; ++q) fp[q] += fi[q];
+          }
+        });
+    if (particle_terms()) {
+      const double* rest = d_.rest_positions.data();
+      const double anchor_ks = d_.anchor_ks;
+      const Obstacle& obstacle = d_.obstacle;
+      for_each_particle([&](Eigen::Index p) {
+        // f -= anchor_ks (x - x_rest)
+        Vec3Map fp(fs + 3 * p);
+        const CVec3Map xp(xs + 3 * p);
+        if (anchor_ks > 0.0) fp -= anchor_ks * (xp - CVec3Map(rest + 3 * p));
+        Penetration pen;
+        if (obstacle.active() && obstacle.penetrates(xp, pen))
+          fp += penalty_force(d_.contact_stiffness, pen);
       });
-  if (particle_terms()) {
-    const double* rest = d_.rest_positions.data();
-    const double anchor_ks = d_.anchor_ks;
-    const Obstacle& obstacle = d_.obstacle;
-    for_each_particle([&](Eigen::Index p) {
-      // f -= anchor_ks (x - x_rest)
-      Vec3Map fp(fs + 3 * p);
-      const CVec3Map xp(xs + 3 * p);
-      if (anchor_ks > 0.0) fp -= anchor_ks * (xp - CVec3Map(rest + 3 * p));
-      Penetration pen;
-      if (obstacle.active() && obstacle.penetrates(xp, pen))
-        fp += penalty_force(d_.contact_stiffness, pen);
-    });
-  }
-  for (const auto& force : particle_forces_) force->add_force(t, x, v, f);
+    }
+    for (const auto& force : particle_forces_) force->add_force(t, x, v, f);
+  });
 }
 
 bool SpringNetwork::particle_stiffness(Eigen::Index p, CRef x, Stiffness kind, Mat3& B) const {
@@ -392,93 +394,97 @@ bool SpringNetwork::particle_stiffness(Eigen::Index p, CRef x, Stiffness kind, M
 
 void SpringNetwork::eval_force_jacobians(double t, CRef x, CRef v, SpMat* K, SpMat* D,
                                          Stiffness kind) const {
-  const double* xs = x.data();
-  const double* vs = v.data();
-  const KernelSprings& ks = kernel_springs_;
-  // Owner computes, by block columns (the storage order of K and D): particle p writes its
-  // diagonal block -sum of its springs' K_ij (in increasing spring order) and each spring's
-  // block in its column, so that K and D are written once, front to back, on any number of
-  // threads. Each spring's blocks are computed by both its particles, arithmetic being cheaper
-  // than the memory traffic it saves. An undamped network's D stays zero.
-  const bool damped = damped_ && D != nullptr;
-  const bool set_K = K != nullptr && pattern_.begin_refill(*K);
-  const bool set_D = damped && pattern_.begin_refill(*D);
-  if (D != nullptr && !damped) pattern_.reset(*D);
-  const std::size_t* begin = incident_begin_.data();
-  const std::uint32_t* incident = incident_.data();
-  for_each_particle([&](Eigen::Index p) {
-    double K_pp[9] = {}, D_pp[9] = {};
-    for (std::size_t e = begin[p]; e < begin[p + 1]; ++e) {
-      const std::size_t s = incident[e] >> 1;
-      const bool j_side = (incident[e] & 1U) != 0;
-      const std::int32_t i = ks.i[s];
-      const std::int32_t j = ks.j[s];
-      const SpringGeometry geo(xs + 3 * i, xs + 3 * j);
-      double B[9];
-      if (K != nullptr) {
-        PairBlock(geo, ks.k[s], ks.kd[s], ks.l0[s], vs + 3 * i, vs + 3 * j, kind).write(geo, B);
-        for (int q = 0; q < 9; ++q) K_pp[q] -= B[q];
-        pattern_.add_column_block(*K, s, j_side, B, set_K);
-      }
-      if (damped && (set_D || ks.kd[s] > 0.0)) {
-        // D_ij = kd r r^T
-        for (int c = 0; c < 3; ++c)
-          for (int r = 0; r < 3; ++r) B[3 * c + r] = ks.kd[s] * (geo.r[r] * geo.r[c]);
-        for (int q = 0; q < 9; ++q) D_pp[q] -= B[q];
-        pattern_.add_column_block(*D, s, j_side, B, set_D);
-      }
-    }
-    if (K != nullptr) pattern_.set_diagonal(*K, p, K_pp);
-    if (damped) pattern_.set_diagonal(*D, p, D_pp);
-  });
-  if (K != nullptr && particle_terms()) {
+  with_chosen_threads(jacobian_threads_, [&] {
+    const double* xs = x.data();
+    const double* vs = v.data();
+    const KernelSprings& ks = kernel_springs_;
+    // Owner computes, by block columns (the storage order of K and D): particle p writes its
+    // diagonal block -sum of its springs' K_ij (in increasing spring order) and each spring's
+    // block in its column, so that K and D are written once, front to back, on any number of
+    // threads. Each spring's blocks are computed by both its particles, arithmetic being cheaper
+    // than the memory traffic it saves. An undamped network's D stays zero.
+    const bool damped = damped_ && D != nullptr;
+    const bool set_K = K != nullptr && pattern_.begin_refill(*K);
+    const bool set_D = damped && pattern_.begin_refill(*D);
+    if (D != nullptr && !damped) pattern_.reset(*D);
+    const std::size_t* begin = incident_begin_.data();
+    const std::uint32_t* incident = incident_.data();
     for_each_particle([&](Eigen::Index p) {
-      Mat3 B;
-      if (particle_stiffness(p, x, kind, B)) pattern_.add_diagonal(*K, p, B);
+      double K_pp[9] = {}, D_pp[9] = {};
+      for (std::size_t e = begin[p]; e < begin[p + 1]; ++e) {
+        const std::size_t s = incident[e] >> 1;
+        const bool j_side = (incident[e] & 1U) != 0;
+        const std::int32_t i = ks.i[s];
+        const std::int32_t j = ks.j[s];
+        const SpringGeometry geo(xs + 3 * i, xs + 3 * j);
+        double B[9];
+        if (K != nullptr) {
+          PairBlock(geo, ks.k[s], ks.kd[s], ks.l0[s], vs + 3 * i, vs + 3 * j, kind).write(geo, B);
+          for (int q = 0; q < 9; ++q) K_pp[q] -= B[q];
+          pattern_.add_column_block(*K, s, j_side, B, set_K);
+        }
+        if (damped && (set_D || ks.kd[s] > 0.0)) {
+          // D_ij = kd r r^T
+          for (int c = 0; c < 3; ++c)
+            for (int r = 0; r < 3; ++r) B[3 * c + r] = ks.kd[s] * (geo.r[r] * geo.r[c]);
+          for (int q = 0; q < 9; ++q) D_pp[q] -= B[q];
+          pattern_.add_column_block(*D, s, j_side, B, set_D);
+        }
+      }
+      if (K != nullptr) pattern_.set_diagonal(*K, p, K_pp);
+      if (damped) pattern_.set_diagonal(*D, p, D_pp);
     });
-  }
-  if (particle_forces_.empty()) return;
-  AssembledBlocks blocks(pattern_, K, D);
-  for (const auto& force : particle_forces_) force->add_jacobian_blocks(t, x, v, kind, blocks);
+    if (K != nullptr && particle_terms()) {
+      for_each_particle([&](Eigen::Index p) {
+        Mat3 B;
+        if (particle_stiffness(p, x, kind, B)) pattern_.add_diagonal(*K, p, B);
+      });
+    }
+    if (particle_forces_.empty()) return;
+    AssembledBlocks blocks(pattern_, K, D);
+    for (const auto& force : particle_forces_) force->add_jacobian_blocks(t, x, v, kind, blocks);
+  });
 }
 
 void SpringNetwork::apply_stiffness(double t, CRef x, CRef v, Stiffness kind, CRef p,
                                     VRef out) const {
-  const double* xs = x.data();
-  const double* vs = v.data();
-  const double* ps = p.data();
-  double* os = out.data();
-  const KernelSprings& ks = kernel_springs_;
-  for_each_particle([&](Eigen::Index q) { Vec3Map(os + 3 * q).setZero(); });
-  for_each_spring<3>(
-      [&](std::size_t begin, std::size_t end, double* out) {
-        for (std::size_t s = begin; s < end; ++s) {
-          // K_ii p_i + K_ij p_j = B (p_j - p_i) on i, and the negative on j.
-          const std::int32_t i = ks.i[s];
-          const std::int32_t j = ks.j[s];
-          const SpringGeometry geo(xs + 3 * i, xs + 3 * j);
-          const double q[3] = {ps[3 * j] - ps[3 * i], ps[3 * j + 1] - ps[3 * i + 1],
-                               ps[3 * j + 2] - ps[3 * i + 2]};
-          PairBlock(geo, ks.k[s], ks.kd[s], ks.l0[s], vs + 3 * i, vs + 3 * j, kind)
-              .apply(geo, q, out + 3 * (s - begin));
-        }
-      },
-      [&](std::int32_t q, std::size_t /*s*/, const double* d, bool j_side) {
-        double* o = os + 3 * q;
-        if (j_side) {
-          for (int c = 0; c < 3; ++c) o[c] -= d[c];
-        } else {
-          for (int c = 0; c < 3; ++c) o[c] += d[c];
-        }
+  with_chosen_threads(product_threads_, [&] {
+    const double* xs = x.data();
+    const double* vs = v.data();
+    const double* ps = p.data();
+    double* os = out.data();
+    const KernelSprings& ks = kernel_springs_;
+    for_each_particle([&](Eigen::Index q) { Vec3Map(os + 3 * q).setZero(); });
+    for_each_spring<3>(
+        [&](std::size_t begin, std::size_t end, double* out) {
+          for (std::size_t s = begin; s < end; ++s) {
+            // K_ii p_i + K_ij p_j = B (p_j - p_i) on i, and the negative on j.
+            const std::int32_t i = ks.i[s];
+            const std::int32_t j = ks.j[s];
+            const SpringGeometry geo(xs + 3 * i, xs + 3 * j);
+            const double q[3] = {ps[3 * j] - ps[3 * i], ps[3 * j + 1] - ps[3 * i + 1],
+                                 ps[3 * j + 2] - ps[3 * i + 2]};
+            PairBlock(geo, ks.k[s], ks.kd[s], ks.l0[s], vs + 3 * i, vs + 3 * j, kind)
+                .apply(geo, q, out + 3 * (s - begin));
+          }
+        },
+        [&](std::int32_t q, std::size_t /*s*/, const double* d, bool j_side) {
+          double* o = os + 3 * q;
+          if (j_side) {
+            for (int c = 0; c < 3; ++c) o[c] -= d[c];
+          } else {
+            for (int c = 0; c < 3; ++c) o[c] += d[c];
+          }
+        });
+    if (particle_terms()) {
+      for_each_particle([&](Eigen::Index q) {
+        Mat3 B;
+        if (particle_stiffness(q, x, kind, B)) Vec3Map(os + 3 * q) += B * CVec3Map(ps + 3 * q);
       });
-  if (particle_terms()) {
-    for_each_particle([&](Eigen::Index q) {
-      Mat3 B;
-      if (particle_stiffness(q, x, kind, B)) Vec3Map(os + 3 * q) += B * CVec3Map(ps + 3 * q);
-    });
-  }
-  if (particle_forces_.empty()) return;
-  for (const auto& force : particle_forces_) force->add_stiffness_product(t, x, v, kind, p, out);
+    }
+    if (particle_forces_.empty()) return;
+    for (const auto& force : particle_forces_) force->add_stiffness_product(t, x, v, kind, p, out);
+  });
 }
 
 std::optional<double> SpringNetwork::energy(CRef y) const {

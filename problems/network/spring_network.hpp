@@ -54,6 +54,7 @@
 #include "odestudy/problems/network/block_pattern.hpp"
 #include "odestudy/problems/network/network_constraints.hpp"
 #include "odestudy/problems/network/obstacle.hpp"
+#include "odestudy/problems/network/parallel.hpp"
 #include "odestudy/problems/network/particle_force.hpp"
 #include "odestudy/problems/problem.hpp"
 #include "odestudy/problems/spring.hpp"
@@ -178,6 +179,9 @@ class SpringNetwork : public MechanicalProblem {
   // each as 2 s + (p is its j).
   std::vector<std::size_t> incident_begin_;
   std::vector<std::uint32_t> incident_;
+  // The thread counts of the force, the Jacobian assembly and the stiffness product, each
+  // chosen by timing (parallel.hpp).
+  mutable ThreadChoice force_threads_, jacobian_threads_, product_threads_;
   mutable std::vector<double> scratch_;  // 3 per spring: the parallel force and product
   BlockPattern pattern_;
   NetworkConstraints constraints_;
