@@ -719,7 +719,8 @@ def main():
               "systems](../README.md#newton-systems-of-implicit-euler-and-implicit-midpoint) "
               "(their full Newton, descending the incremental potential, runs the n = 32 cloth "
               "at h = 1/60 and fails a step at n = 64); the threads "
-              "under load (passive OpenMP waiting) in `problems/network/parallel.hpp`; the "
+              "under load (passive OpenMP waiting; each kernel's thread count chosen by timing its "
+              "own calls, `ThreadChoice`) in `problems/network/parallel.hpp`; the "
               "collision library in the README's [Collisions](../README.md#collisions-collision)."
               "\n")
     md.append("Force results on 2 threads are bitwise those of 1 thread (tests/test_parallel.cpp): "
