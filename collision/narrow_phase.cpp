@@ -254,8 +254,8 @@ TetShape tet_shape(const Tet& t) {
     s.norm1[j] = s.normal[j].lpNorm<1>();
     s.lo[j] = HUGE_VAL;
     s.hi[j] = -HUGE_VAL;
-    for (const Vec3& v : s.x) {
-      const double d = s.normal[j].dot(v);
+    for (const Vec3& vertex : s.x) {
+      const double d = s.normal[j].dot(vertex);
       s.lo[j] = std::min(s.lo[j], d);
       s.hi[j] = std::max(s.hi[j], d);
     }
@@ -285,13 +285,8 @@ int face_sign(const TetShape& s, int j, const Vec3& p, TetTestStats* stats) {
   const double mx = std::max(span[0], std::abs(wx));
   const double my = std::max(span[1], std::abs(wy));
   const double mz = std::max(span[2], std::abs(wz));
-  const double low = std::min({mx, my, mz}), high = std::max({mx, my, mz});
-  if (low == 0.0) return 0;  // the four points in one plane of constant coordinate
-  if (low >= 0x1p-300 && high <= 0x1p300) {
-    const double bound = predicates_detail::kOrient3dBound * mx * my * mz;
-    if (det > bound) return 1;
-    if (-det > bound) return -1;
-  }
+  const int sign = predicates_detail::orient3d_filtered_sign(det, mx, my, mz);
+  if (sign != predicates_detail::kUndecided) return sign;
   if (stats) ++stats->face_sign_fallbacks;
   return predicates_detail::orient3d_exact(x0.data(), s.x[kFace[j][1]].data(),
                                            s.x[kFace[j][2]].data(), p.data());

@@ -64,6 +64,22 @@ inline int sign_of(double x) {
   return (x > 0.0) - (x < 0.0);
 }
 
+inline constexpr int kUndecided = 2;
+
+// The semi-static filter's verdict on an orient3d value det whose differences have the
+// largest magnitudes mx, my, mz per axis (any evaluation of the same operation tree; see
+// above): 0 when a maximum is 0 (every product has a zero factor), the exact sign when |det|
+// exceeds the bound inside the trusted exponent range, kUndecided otherwise.
+inline int orient3d_filtered_sign(double det, double mx, double my, double mz) {
+  const double low = std::min({mx, my, mz}), high = std::max({mx, my, mz});
+  if (low == 0.0) return 0;
+  if (low >= 0x1p-300 && high <= 0x1p300) {
+    const double bound = kOrient3dBound * mx * my * mz;
+    if (det > bound || -det > bound) return sign_of(det);
+  }
+  return kUndecided;
+}
+
 }  // namespace predicates_detail
 
 // A determinant's floating-point value beside its exact sign. `value` is the plain
@@ -86,12 +102,9 @@ inline Orientation orient3d_signed(const double* a, const double* b, const doubl
   const double mx = std::max({std::abs(bax), std::abs(cax), std::abs(dax)});
   const double my = std::max({std::abs(bay), std::abs(cay), std::abs(day)});
   const double mz = std::max({std::abs(baz), std::abs(caz), std::abs(daz)});
-  const double low = std::min({mx, my, mz}), high = std::max({mx, my, mz});
-  if (low == 0.0) return {0, 0.0};  // every product has a zero factor
-  if (low >= 0x1p-300 && high <= 0x1p300) {
-    const double bound = predicates_detail::kOrient3dBound * mx * my * mz;
-    if (det > bound || -det > bound) return {predicates_detail::sign_of(det), det};
-  }
+  const int sign = predicates_detail::orient3d_filtered_sign(det, mx, my, mz);
+  if (sign == 0) return {0, 0.0};  // every product has a zero factor
+  if (sign != predicates_detail::kUndecided) return {sign, det};
   return {predicates_detail::orient3d_exact(a, b, c, d), det};
 }
 
