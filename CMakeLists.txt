@@ -74,6 +74,15 @@ target_compile_features(odestudy_core PUBLIC cxx_std_20)
 # the narrow phase's face signs, whose error bound is for one operation tree (narrow_phase.hpp).
 set_source_files_properties(${PROJECT_SOURCE_DIR}/collision/predicates.cpp
   ${PROJECT_SOURCE_DIR}/collision/narrow_phase.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+# The spring kernels' versions must give bitwise the same results (spring_kernels.hpp): no
+# contraction into fused multiply-adds in either; the AVX2 version is compiled for AVX2 (without
+# FMA) where the compiler targets x86, and chosen at run time.
+set_source_files_properties(${PROJECT_SOURCE_DIR}/problems/network/spring_kernels.cpp
+  PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64|i[3-6]86)$")
+  set_source_files_properties(${PROJECT_SOURCE_DIR}/problems/network/spring_kernels_avx2.cpp
+    PROPERTIES COMPILE_OPTIONS "-mavx2;-mno-fma;-ffp-contract=off")
+endif()
 # The library's headers are included as "odestudy/<folder>/<file>.hpp", in the tree as when
 # installed, so that a user's own problems/ or analysis/ folder cannot shadow them. In the tree
 # that prefix is a folder of the build whose entries link to the source folders.

@@ -1,7 +1,12 @@
 find_package(benchmark REQUIRED)
 
 # The shared support (scenes, thread count, machine ceilings, counters).
-add_library(odestudy_bench_support STATIC bench_support.cpp)
+add_library(odestudy_bench_support STATIC bench_support.cpp arithmetic_avx2.cpp)
+# The floors of the spring kernels' AVX2 version measure AVX2 registers (arithmetic.hpp), without
+# FMA like those kernels.
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64|i[3-6]86)$")
+  set_source_files_properties(arithmetic_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-mno-fma")
+endif()
 target_compile_options(odestudy_bench_support PRIVATE ${ODESTUDY_WARNINGS})
 target_include_directories(odestudy_bench_support PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(odestudy_bench_support PUBLIC odestudy::core benchmark::benchmark)

@@ -8,10 +8,14 @@
 // vs_plain/<kernel>/n:N runs a kernel and its plain reference (problems/network/
 // plain_kernels.hpp: the textbook scalar loop over the spring list in mesh order, compiled into
 // this binary) alternately on one thread, timing every call, and reports the medians in ns per
-// spring and their ratio ours / plain (the target: <= 0.6 at n = 128).
+// spring and their ratio ours / plain (the target: <= 0.6 at n = 128). Like every other
+// benchmark here it runs the version of the spring kernels in use (spring_kernels.hpp: AVX2
+// where the processor has it, unless ODESTUDY_KERNELS=baseline); vs_plain/<kernel>/baseline/n:N
+// runs the baseline (SSE2) version in the same way, where the two differ.
 #include "bench/bench_support.hpp"
 #include "odestudy/integrators/linearized_implicit.hpp"
 #include "odestudy/problems/network/plain_kernels.hpp"
+#include "odestudy/problems/network/spring_kernels.hpp"
 
 namespace odestudy::bench {
 
@@ -36,28 +40,31 @@ struct Scene {
 };
 
 // SpringNetwork::eval_force: per spring its 32-byte record; per particle x and v read once, f
-// written once (24 B each). Per spring d = xj - xi (3), L = |d| (5, 1 sqrt), r = d / L (3
-// divisions), u = vj - vi (3), u.r (5), k (L - l0) + kd u.r (4), (...) r (3), f_i += and
-// f_j -= (6): 29 flops.
+// written once (24 B each). Per spring d = xj - xi (3), L = |d| (5, 1 sqrt), 1 / L (1
+// division), r = d (1 / L) (3), u = vj - vi (3), u.r (5), k (L - l0) + kd u.r (4), (...) r (3),
+// f_i += and f_j -= (6): 32 flops.
 KernelCost force_cost(const Scene& s) {
-  return {32.0 * s.springs + 72.0 * s.particles, 29.0 * s.springs, s.springs, 3.0 * s.springs};
+  return {32.0 * s.springs + 72.0 * s.particles, 32.0 * s.springs, s.springs, s.springs};
 }
 
-// The 3x3 block K_ij of a spring (spring_stiffness_block): d (3), L (5, 1 sqrt), r (3
-// divisions), 1 - l0 / L (1, 1 division), r r^T (9), I - r r^T (3), t (I - r r^T) (9),
-// + r r^T (9), k (...) (9): 48 flops, 1 sqrt, 4 divisions.
-constexpr double kBlockFlops = 48.0;
-constexpr double kBlockDivides = 4.0;
+// A spring's geometry (spring_lanes.inc): d (3), L (5, 1 sqrt), 1 / L (1 division), r (3): 14
+// flops; its K_ij = a I + b r r^T: t = 1 - l0 / L (2), a, b (3), r r^T (9), b (...) (9), + a on
+// the diagonal (3): 26 flops.
+constexpr double kGeometryFlops = 14.0;
+constexpr double kBlockFlops = 26.0;
 
-// SpringNetwork::eval_force_jacobians into a K that holds the pattern: the pattern check reads both
-// index arrays (2 x (4 nnz + 4 (N+1))), the reset zeroes the values (8 nnz); per spring its
-// record (32 B), its block offsets (48 B) and its two off-diagonal blocks read and written
-// (4 x 72 B); per particle x (24 B) and its diagonal block read and written (144 B). Per
-// spring the block and its four += (36 flops).
+// SpringNetwork::eval_force_jacobians of K alone into a K that holds the pattern: the pattern
+// check compares K's column starts with the pattern's (2 x 4 (3N + 1)) and reads K's row
+// indices as it writes the values (4 nnz, BlockPattern::begin_refill); per spring
+// its record (32 B), its block offsets (48 B), its two incidences (8 B) and its two
+// off-diagonal blocks written (2 x 72 B); per particle x (24 B), its incidences' start (8 B)
+// and its diagonal block written (72 B). Each spring's block is computed by both particles
+// (owner computes): twice the geometry, the block and its subtraction from the diagonal block
+// (9 flops), 2 square roots and 2 divisions a spring.
 KernelCost assembly_cost(const Scene& s, double nnz) {
-  const double index_bytes = 2.0 * (4.0 * nnz + 4.0 * (s.dofs + 1.0));
-  return {index_bytes + 8.0 * nnz + 368.0 * s.springs + 168.0 * s.particles,
-          (kBlockFlops + 36.0) * s.springs, s.springs, kBlockDivides * s.springs};
+  const double index_bytes = 4.0 * nnz + 2.0 * 4.0 * (s.dofs + 1.0);
+  return {index_bytes + 232.0 * s.springs + 104.0 * s.particles,
+          2.0 * (kGeometryFlops + kBlockFlops + 9.0) * s.springs, 2.0 * s.springs, 2.0 * s.springs};
 }
 
 // A q through symmetric_product: values and row indices (12 B per nonzero), column starts
@@ -66,12 +73,13 @@ KernelCost assembled_product_cost(const Scene& s, double nnz) {
   return {12.0 * nnz + 4.0 * (s.dofs + 1.0) + 16.0 * s.dofs, 2.0 * nnz, 0.0, 0.0};
 }
 
-// SpringNetwork::apply_stiffness then out = m q - h^2 K q: per spring its record and the block, B
-// (p_j - p_i) (18) and the two updates (6); per particle x, p read and K p written (72 B),
-// then m, q, K p read and out written (96 B), 3 flops per DOF.
+// SpringNetwork::apply_stiffness then out = m q - h^2 K q: per spring its record, the geometry,
+// t, a, b (5), q = p_j - p_i (3), B q = a q + b (r.q) r (15) and the two updates (6); per
+// particle x, p read and K p written (72 B), then m, q, K p read and out written (96 B), 3
+// flops per DOF.
 KernelCost matrix_free_product_cost(const Scene& s) {
-  return {32.0 * s.springs + 168.0 * s.particles, (kBlockFlops + 24.0) * s.springs + 3.0 * s.dofs,
-          s.springs, kBlockDivides * s.springs};
+  return {32.0 * s.springs + 168.0 * s.particles,
+          (kGeometryFlops + 29.0) * s.springs + 3.0 * s.dofs, s.springs, s.springs};
 }
 
 // preconditioned_cg for kCgIterations iterations: per iteration one product and the vector
@@ -162,33 +170,38 @@ void cg_iterations(benchmark::State& state) {
 // Times ours() and plain() alternately on one thread and reports both medians per spring and
 // their ratio.
 template <class Ours, class Plain>
-void side_by_side(benchmark::State& state, const Scene& s, const Ours& ours, const Plain& plain) {
+void side_by_side(benchmark::State& state, bool baseline, const Scene& s, const Ours& ours,
+                  const Plain& plain) {
   set_threads(1);
+  const KernelIsa chosen = kernel_isa();
+  if (baseline) set_kernel_isa(KernelIsa::baseline);
   const Medians m = alternate(state, ours, plain);
+  set_kernel_isa(chosen);
   state.counters["ours_ns_per_spring"] = 1e9 * m.a / s.springs;
   state.counters["plain_ns_per_spring"] = 1e9 * m.b / s.springs;
   state.counters["ours_over_plain"] = m.a / m.b;
   state.counters["springs"] = s.springs;
 }
 
-void force_vs_plain(benchmark::State& state) {
+void force_vs_plain(benchmark::State& state, bool baseline) {
   Scene s(static_cast<int>(state.range(0)));
   const Cloth& c = *s.cloth;
   Vec f_plain(c.dofs());
   side_by_side(
-      state, s, [&] { c.force(0.0, s.x(), s.v(), s.f); },
+      state, baseline, s, [&] { c.force(0.0, s.x(), s.v(), s.f); },
       [&] { plain::force(c.springs(), c.masses(), c.gravity(), s.x(), s.v(), f_plain); });
 }
 
 // K of the definite kind and D (what baraff-witkin and implicit-euler-cg assemble), refilled
 // in the pattern.
-void assembly_vs_plain(benchmark::State& state) {
+void assembly_vs_plain(benchmark::State& state, bool baseline) {
   Scene s(static_cast<int>(state.range(0)));
   const Cloth& c = *s.cloth;
   const BlockPattern pattern = plain::pattern_of(c);
   SpMat K, D, K_plain = pattern.pattern(), D_plain = pattern.pattern();
   side_by_side(
-      state, s, [&] { c.force_jacobians(0.0, s.x(), s.v(), &K, &D, Stiffness::spring_definite); },
+      state, baseline, s,
+      [&] { c.force_jacobians(0.0, s.x(), s.v(), &K, &D, Stiffness::spring_definite); },
       [&] {
         plain::assemble(c.springs(), pattern, s.x(), s.v(), Stiffness::spring_definite, &K_plain,
                         &D_plain);
@@ -196,13 +209,14 @@ void assembly_vs_plain(benchmark::State& state) {
 }
 
 // K p of the definite kind (what the matrix-free CG applies).
-void product_matrix_free_vs_plain(benchmark::State& state) {
+void product_matrix_free_vs_plain(benchmark::State& state, bool baseline) {
   Scene s(static_cast<int>(state.range(0)));
   const Cloth& c = *s.cloth;
   const Vec q = s.v();
   Vec kq_plain(c.dofs());
   side_by_side(
-      state, s, [&] { c.apply_stiffness(0.0, s.x(), s.v(), Stiffness::spring_definite, q, s.f); },
+      state, baseline, s,
+      [&] { c.apply_stiffness(0.0, s.x(), s.v(), Stiffness::spring_definite, q, s.f); },
       [&] {
         plain::apply_stiffness(c.springs(), s.x(), s.v(), Stiffness::spring_definite, q, kq_plain);
       });
@@ -226,9 +240,23 @@ BENCHMARK(assembly)->Apply(sizes_and_threads);
 BENCHMARK(product_assembled)->Apply(sizes_and_threads);
 BENCHMARK(product_matrix_free)->Apply(sizes_and_threads);
 BENCHMARK(cg_iterations)->Apply(sizes_and_threads);
-BENCHMARK(force_vs_plain)->Name("vs_plain/force")->Apply(plain_sizes);
-BENCHMARK(assembly_vs_plain)->Name("vs_plain/assembly")->Apply(plain_sizes);
-BENCHMARK(product_matrix_free_vs_plain)->Name("vs_plain/product_matrix_free")->Apply(plain_sizes);
+BENCHMARK_CAPTURE(force_vs_plain, in_use, false)->Name("vs_plain/force")->Apply(plain_sizes);
+BENCHMARK_CAPTURE(assembly_vs_plain, in_use, false)->Name("vs_plain/assembly")->Apply(plain_sizes);
+BENCHMARK_CAPTURE(product_matrix_free_vs_plain, in_use, false)
+    ->Name("vs_plain/product_matrix_free")
+    ->Apply(plain_sizes);
+// The baseline beside the version in use, where they differ.
+[[maybe_unused]] const bool kBaselineRegistered = [] {
+  if (kernel_isa() == KernelIsa::baseline) return false;
+  using Kernel = void (*)(benchmark::State&, bool);
+  const std::pair<const char*, Kernel> kernels[] = {
+      {"vs_plain/force/baseline", force_vs_plain},
+      {"vs_plain/assembly/baseline", assembly_vs_plain},
+      {"vs_plain/product_matrix_free/baseline", product_matrix_free_vs_plain}};
+  for (const auto& [name, kernel] : kernels)
+    benchmark::RegisterBenchmark(name, kernel, true)->Apply(plain_sizes);
+  return true;
+}();
 
 }  // namespace
 

@@ -3,14 +3,21 @@
 #include "odestudy/integrators/sundials/arkode.hpp"
 #include "odestudy/integrators/sundials/cvode.hpp"
 #include "odestudy/problems/network/parallel.hpp"
+#include "odestudy/problems/network/spring_kernels.hpp"
 
 #ifdef _OPENMP
 #include <omp.h>
 #endif
 
+#include <time.h>
+
 #include <algorithm>
 #include <cmath>
 #include <vector>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 namespace odestudy::bench {
 
@@ -87,54 +94,58 @@ double triad_bandwidth(int threads) {
   return 24.0 * static_cast<double>(n) / t;
 }
 
-// a = a * b + c on an L1-resident array, repeated: independent chains, 2 flops an element.
-double multiply_add_throughput() {
-  constexpr int n = 512;
-  constexpr int rounds = 20000;
-  std::vector<double> a(n, 1.0);
-  const double b = 0.999999, c = 1e-7;
-  const double t = median_seconds(
-      [&] {
-        for (int r = 0; r < rounds; ++r) {
-          for (int i = 0; i < n; ++i) a[i] = a[i] * b + c;
-          benchmark::ClobberMemory();
-        }
-        benchmark::DoNotOptimize(a.data());
-      },
-      5);
-  return 2.0 * n * rounds / t;
+// SSE2 registers for arithmetic.inc (two doubles; every x86-64 processor has them), or two
+// doubles of the compiler's generic vectors elsewhere.
+#if defined(__SSE2__)
+using Lanes = __m128d;
+Lanes load(const double* a) {
+  return _mm_load_pd(a);
 }
+void store(double* a, Lanes v) {
+  _mm_store_pd(a, v);
+}
+Lanes splat(double c) {
+  return _mm_set1_pd(c);
+}
+Lanes lane_sqrt(Lanes a) {
+  return _mm_sqrt_pd(a);
+}
+#else
+using Lanes = double __attribute__((vector_size(16)));
+Lanes load(const double* a) {
+  return Lanes{a[0], a[1]};
+}
+void store(double* a, Lanes v) {
+  a[0] = v[0], a[1] = v[1];
+}
+Lanes splat(double c) {
+  return Lanes{c, c};
+}
+Lanes lane_sqrt(Lanes a) {
+  return Lanes{std::sqrt(a[0]), std::sqrt(a[1])};
+}
+#endif
+constexpr int kLanes = 2;
 
-// One operation an element on an L1-resident array, repeated; `op` is sqrt or division.
-template <class Op>
-double unit_throughput(const Op& op) {
-  constexpr int n = 512;
-  constexpr int rounds = 4000;
-  std::vector<double> a(n, 1.5), b(n, 0.0);
-  const double t = median_seconds(
-      [&] {
-        for (int r = 0; r < rounds; ++r) {
-          for (int i = 0; i < n; ++i) b[i] = op(a[i]);
-          benchmark::ClobberMemory();
-        }
-        benchmark::DoNotOptimize(b.data());
-      },
-      5);
-  return static_cast<double>(n) * rounds / t;
-}
+#include "bench/arithmetic.inc"
 
 Machine measure_machine() {
   Machine m;
   m.bandwidth[1] = triad_bandwidth(1);
   m.bandwidth[2] = max_threads() >= 2 ? triad_bandwidth(2) : m.bandwidth[1];
   set_threads(1);
-  m.flops = multiply_add_throughput();
-  m.sqrts = unit_throughput([](double x) { return std::sqrt(x); });
-  m.divides = unit_throughput([](double x) { return 1.0 / x; });
+  m.baseline = measure_arithmetic();
+  const KernelIsa chosen = kernel_isa();
+  if (set_kernel_isa(KernelIsa::avx2)) m.has_avx2 = avx2_arithmetic(m.avx2);
+  set_kernel_isa(chosen);
   return m;
 }
 
 }  // namespace
+
+Arithmetic baseline_arithmetic() {
+  return measure_arithmetic();
+}
 
 const Machine& machine() {
   static const Machine m = measure_machine();
@@ -145,8 +156,10 @@ double floor_seconds(const KernelCost& cost, int threads) {
   const Machine& m = machine();
   const int t = std::clamp(threads, 1, 2);
   const double memory = cost.bytes / m.bandwidth[t];
+  // The throughputs of the registers the spring kernels run on.
+  const Arithmetic& a = m.has_avx2 && kernel_isa() == KernelIsa::avx2 ? m.avx2 : m.baseline;
   const double arithmetic =
-      std::max(cost.flops / m.flops, cost.sqrts / m.sqrts + cost.divides / m.divides) / t;
+      std::max(cost.flops / a.flops, cost.sqrts / a.sqrts + cost.divides / a.divides) / t;
   return std::max(memory, arithmetic);
 }
 
@@ -183,9 +196,15 @@ int run_benchmarks(int argc, char** argv) {
   benchmark::AddCustomContext("omp_wait_policy", policy != nullptr ? policy : "unset");
   benchmark::AddCustomContext("triad_bytes_per_s_1thread", std::to_string(m.bandwidth[1]));
   benchmark::AddCustomContext("triad_bytes_per_s_2threads", std::to_string(m.bandwidth[2]));
-  benchmark::AddCustomContext("multiply_add_flops_per_s", std::to_string(m.flops));
-  benchmark::AddCustomContext("sqrt_per_s", std::to_string(m.sqrts));
-  benchmark::AddCustomContext("divide_per_s", std::to_string(m.divides));
+  benchmark::AddCustomContext("multiply_add_flops_per_s", std::to_string(m.baseline.flops));
+  benchmark::AddCustomContext("sqrt_per_s", std::to_string(m.baseline.sqrts));
+  benchmark::AddCustomContext("divide_per_s", std::to_string(m.baseline.divides));
+  if (m.has_avx2) {
+    benchmark::AddCustomContext("avx2_multiply_add_flops_per_s", std::to_string(m.avx2.flops));
+    benchmark::AddCustomContext("avx2_sqrt_per_s", std::to_string(m.avx2.sqrts));
+    benchmark::AddCustomContext("avx2_divide_per_s", std::to_string(m.avx2.divides));
+  }
+  benchmark::AddCustomContext("spring_kernels", std::string(kernel_isa_name(kernel_isa())));
   benchmark::AddCustomContext("omp_procs", std::to_string(max_threads()));
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();

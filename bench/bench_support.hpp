@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "bench/arithmetic.hpp"
 #include "odestudy/integrators/integrator.hpp"
 #include "odestudy/problems/cloth/cloth.hpp"
 
@@ -35,9 +36,10 @@ int max_threads();
 // Ceilings of this machine, measured once per process (median of several runs) on first use.
 struct Machine {
   double bandwidth[3] = {0, 0, 0};  // triad bytes/s (STREAM count, 24 B/element) by threads 1, 2
-  double flops = 0.0;    // double multiply-add throughput per core [flop/s], this build's flags
-  double sqrts = 0.0;    // square roots per second per core
-  double divides = 0.0;  // divisions per second per core
+  // Per core with the registers of the spring kernels' versions (arithmetic.hpp).
+  Arithmetic baseline;
+  Arithmetic avx2;
+  bool has_avx2 = false;
 };
 const Machine& machine();
 

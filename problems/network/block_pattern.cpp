@@ -41,7 +41,12 @@ BlockPattern::BlockPattern(Eigen::Index particles,
 }
 
 bool BlockPattern::begin_refill(SpMat& m) const {
-  if (distinct_pairs_ && holds_pattern(m)) return true;
+  // The row indices are checked by the refill itself (the header).
+  if (distinct_pairs_ && m.rows() == pattern_.rows() && m.cols() == pattern_.cols() &&
+      m.isCompressed() && m.nonZeros() == pattern_.nonZeros() &&
+      std::equal(pattern_.outerIndexPtr(), pattern_.outerIndexPtr() + pattern_.outerSize() + 1,
+                 m.outerIndexPtr()))
+    return true;
   reset(m);
   return false;
 }

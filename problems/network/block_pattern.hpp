@@ -44,32 +44,40 @@ class BlockPattern {
       }
     }
   }
-  // Prepares m (as reset()) for a refill that writes every pair's blocks: when no two pairs
-  // share a block and m holds the pattern, m is left as it is and the refill overwrites every
-  // value (returns true); else m is zeroed and the pairs' blocks are added (false).
+  // Prepares m for a refill that writes every pair's blocks and every diagonal block once.
+  // When no two pairs share a block and m has the pattern's size, number of nonzeros and column
+  // starts (compressed), m is left as it is, the refill overwrites every value (returns true)
+  // and checks, entry by entry as it writes, that m's row index is the pattern's; a refill
+  // whose check fails must reset(m) and start again (m has another pattern with as many
+  // nonzeros a column). Else m is reset() and the pairs' blocks are added (false). So m's index
+  // arrays are read once, in the pass that writes its values, and the pattern's own not at all.
   bool begin_refill(SpMat& m) const;
   // Pair `pair`'s block in particle p's block column, (j, i) for p = i and (i, j) for p = j
-  // (j_side): = B with `set`, else += B; B column-major.
-  void add_column_block(SpMat& m, std::size_t pair, bool j_side, const double* B, bool set) const {
+  // (j_side), whose rows are those of `row_particle`: = B with `set` (returning whether m's row
+  // indices there are the pattern's), else += B (returning true); B column-major, entry q at
+  // B[q * stride].
+  bool add_column_block(SpMat& m, std::size_t pair, bool j_side, Eigen::Index row_particle,
+                        const double* B, std::size_t stride, bool set) const {
     double* values = m.valuePtr();
     const Offsets& o = pairs_[pair];
     const std::array<int, 3>& off = j_side ? o.ij : o.ji;
-    for (int c = 0; c < 3; ++c) {
-      for (int r = 0; r < 3; ++r) {
-        if (set) {
-          values[off[c] + r] = B[3 * c + r];
-        } else {
-          values[off[c] + r] += B[3 * c + r];
-        }
-      }
+    if (!set) {
+      for (int c = 0; c < 3; ++c)
+        for (int r = 0; r < 3; ++r)
+          values[off[c] + r] += B[static_cast<std::size_t>(3 * c + r) * stride];
+      return true;
     }
+    return set_block(m, off, row_particle, B, stride);
   }
-  // Overwrites the diagonal block of particle p; B column-major.
-  void set_diagonal(SpMat& m, Eigen::Index p, const double* B) const {
+  // Overwrites the diagonal block of particle p (B column-major); with `check`, returns whether
+  // m's row indices there are the pattern's, else true.
+  bool set_diagonal(SpMat& m, Eigen::Index p, const double* B, bool check) const {
+    const std::array<int, 3>& off = diagonal_[static_cast<std::size_t>(p)];
+    if (check) return set_block(m, off, p, B, 1);
     double* values = m.valuePtr();
-    const std::array<int, 3>& o = diagonal_[static_cast<std::size_t>(p)];
     for (int c = 0; c < 3; ++c)
-      for (int r = 0; r < 3; ++r) values[o[c] + r] = B[3 * c + r];
+      for (int r = 0; r < 3; ++r) values[off[c] + r] = B[3 * c + r];
+    return true;
   }
   // The diagonal block of particle p.
   void add_diagonal(SpMat& m, Eigen::Index p, const Mat3& B) const {
@@ -86,6 +94,22 @@ class BlockPattern {
     std::array<int, 3> ii, ij, ji, jj;
   };
   std::array<int, 3> block_offsets(Eigen::Index row_particle, Eigen::Index col_particle) const;
+  // The block at `off` = B (entry q at B[q * stride]); are m's row indices there 3 row_particle
+  // + r?
+  static bool set_block(SpMat& m, const std::array<int, 3>& off, Eigen::Index row_particle,
+                        const double* B, std::size_t stride) {
+    double* values = m.valuePtr();
+    const int* rows = m.innerIndexPtr();
+    const int top = static_cast<int>(3 * row_particle);
+    bool same = true;
+    for (int c = 0; c < 3; ++c) {
+      for (int r = 0; r < 3; ++r) {
+        values[off[c] + r] = B[static_cast<std::size_t>(3 * c + r) * stride];
+        same &= rows[off[c] + r] == top + r;
+      }
+    }
+    return same;
+  }
 
   SpMat pattern_;
   std::vector<std::array<int, 3>> diagonal_;

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -12,6 +13,7 @@
 #endif
 
 #include "odestudy/problems/network/parallel.hpp"
+#include "odestudy/problems/network/spring_kernels.hpp"
 
 namespace odestudy {
 
@@ -21,112 +23,22 @@ namespace {
 // microseconds) would cost more than the second core gains.
 constexpr std::size_t kParallelSprings = 16384;
 
-// One spring's geometry, the quantities its force and Jacobian blocks share (problems/spring.hpp
-// with r = d / L computed as d * (1 / L): one square root and one division a spring).
-struct SpringGeometry {
-  double d[3];  // x_j - x_i
-  double inv_L;
-  double L;
-  double r[3];  // d / L
-  SpringGeometry(const double* xi, const double* xj) {
-    for (int c = 0; c < 3; ++c) d[c] = xj[c] - xi[c];
-    L = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
-    inv_L = 1.0 / L;
-    for (int c = 0; c < 3; ++c) r[c] = d[c] * inv_L;
-  }
-};
+using spring_kernels::kChunk;
+using spring_kernels::kResult;
 
-// Springs in chunks of kChunk: computed into a buffer, then added to their particles in order.
-constexpr std::size_t kChunk = 64;
-
-// Two doubles in the lanes of one SSE2 register (every x86-64 processor has them), with the
-// compilers' vector arithmetic: correctly rounded like the scalar operations, so a spring
-// computed in a lane gives bitwise what it gives alone.
+// A spring's result (r[0 .. 2], spring_kernels.hpp) added to its particle i, or subtracted from
+// its particle j: x and y in the two lanes of an SSE2 register, z alone (the compiler cannot
+// pair them, not knowing that o and r do not overlap).
+void add_to_particle(double* o, const double* r, bool j_side) {
 #if defined(__SSE2__)
-#define ODESTUDY_LANES 1
-using Lanes = __m128d;
-Lanes lanes(double a, double b) {
-  return _mm_set_pd(b, a);
-}
-Lanes load(const double* a) {
-  return _mm_loadu_pd(a);
-}
-void store(Lanes v, double* a, double* b) {
-  _mm_storel_pd(a, v);
-  _mm_storeh_pd(b, v);
-}
-Lanes sqrt_of(Lanes a) {
-  return _mm_sqrt_pd(a);
-}
-Lanes one(Lanes) {
-  return _mm_set1_pd(1.0);
-}
+  const __m128d oxy = _mm_loadu_pd(o);
+  const __m128d rxy = _mm_loadu_pd(r);
+  _mm_storeu_pd(o, j_side ? _mm_sub_pd(oxy, rxy) : _mm_add_pd(oxy, rxy));
+  o[2] = j_side ? o[2] - r[2] : o[2] + r[2];
 #else
-#define ODESTUDY_LANES 0
+  for (int c = 0; c < 3; ++c) o[c] = j_side ? o[c] - r[c] : o[c] + r[c];
 #endif
-double sqrt_of(double a) {
-  return std::sqrt(a);
 }
-double one(double) {
-  return 1.0;
-}
-
-// A spring's force on i from d = x_j - x_i and u = v_j - v_i, one spring (double) or two
-// (Lanes): f_i = (k (L - l0) + kd (u . r)) r, r = d * (1 / L).
-template <class T>
-void spring_force_of(const T* d, const T* u, T k, T kd, T l0, T* f) {
-  const T L = sqrt_of(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
-  const T inv_L = one(L) / L;
-  const T r[3] = {d[0] * inv_L, d[1] * inv_L, d[2] * inv_L};
-  const T c = k * (L - l0) + kd * (u[0] * r[0] + u[1] * r[1] + u[2] * r[2]);
-  for (int q = 0; q < 3; ++q) f[q] = c * r[q];
-}
-
-double dot3(const double* a, const double* b) {
-  return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-}
-
-// K_ij = a I + b r r^T + e r w^T of a spring and its damper's position term:
-//   spring  k [ t (I - r r^T) + r r^T ] = k t I + k (1 - t) r r^T,  t = 1 - l0 / L (clamped at 0
-//           for `definite`)
-//   damper  kd / L [ r u^T P + (u . r) P ] = e (u . r) I - e (u . r) r r^T + e r w^T,
-//           e = kd / L, w = u - (u . r) r  (P = I - r r^T; only for Stiffness::exact)
-struct PairBlock {
-  double a = 0.0, b = 0.0, e = 0.0;
-  double w[3] = {0.0, 0.0, 0.0};
-  PairBlock(const SpringGeometry& g, double k, double kd, double l0, const double* vi,
-            const double* vj, Stiffness kind) {
-    double t = 1.0 - l0 * g.inv_L;
-    if (kind == Stiffness::spring_definite && t < 0.0) t = 0.0;
-    a = k * t;
-    b = k * (1.0 - t);
-    if (kind == Stiffness::exact && kd > 0.0) {
-      double u[3];
-      for (int c = 0; c < 3; ++c) u[c] = vj[c] - vi[c];
-      e = kd * g.inv_L;
-      const double ur = dot3(u, g.r);
-      for (int c = 0; c < 3; ++c) w[c] = u[c] - ur * g.r[c];
-      a += e * ur;
-      b -= e * ur;
-    }
-  }
-  // B column-major into out[9].
-  void write(const SpringGeometry& g, double* out) const {
-    for (int c = 0; c < 3; ++c) {
-      // b (r_r r_c): exactly symmetric.
-      for (int r = 0; r < 3; ++r) out[3 * c + r] = b * (g.r[r] * g.r[c]) + (r == c ? a : 0.0);
-    }
-    if (e == 0.0) return;
-    for (int c = 0; c < 3; ++c) {
-      for (int r = 0; r < 3; ++r) out[3 * c + r] += e * g.r[r] * w[c];
-    }
-  }
-  // B q into out[3].
-  void apply(const SpringGeometry& g, const double* q, double* out) const {
-    const double rq = e == 0.0 ? b * dot3(g.r, q) : b * dot3(g.r, q) + e * dot3(w, q);
-    for (int c = 0; c < 3; ++c) out[c] = a * q[c] + rq * g.r[c];
-  }
-};
 
 using Vec3Map = Eigen::Map<Vec3>;
 using CVec3Map = Eigen::Map<const Vec3>;
@@ -249,31 +161,35 @@ void SpringNetwork::pack_springs() {
     incident_[next[static_cast<std::size_t>(ks.i[s])]++] = static_cast<std::uint32_t>(2 * s);
     incident_[next[static_cast<std::size_t>(ks.j[s])]++] = static_cast<std::uint32_t>(2 * s + 1);
   }
-  scratch_.resize(3 * springs);
+  scratch_.resize(kResult * springs);
+}
+
+spring_kernels::Springs SpringNetwork::kernel_spring_arrays() const {
+  const KernelSprings& ks = kernel_springs_;
+  return {ks.i.data(), ks.j.data(), ks.k.data(), ks.kd.data(), ks.l0.data()};
 }
 
 bool SpringNetwork::parallel() const {
   return kernel_threads() > 1 && kernel_springs_.i.size() >= kParallelSprings;
 }
 
-template <int Width, class Compute, class Apply>
+template <class Compute, class Apply>
 void SpringNetwork::for_each_spring(const Compute& compute, const Apply& apply) const {
   const std::int32_t* is = kernel_springs_.i.data();
   const std::int32_t* js = kernel_springs_.j.data();
   const std::size_t springs = kernel_springs_.i.size();
   if (!parallel()) {
-    double out[Width * kChunk];
+    double out[kResult * kChunk];
     for (std::size_t b = 0; b < springs; b += kChunk) {
       const std::size_t e = std::min(b + kChunk, springs);
       compute(b, e, out);
       for (std::size_t s = b; s < e; ++s) {
-        apply(is[s], s, out + Width * (s - b), false);
-        apply(js[s], s, out + Width * (s - b), true);
+        apply(is[s], s, out + kResult * (s - b), false);
+        apply(js[s], s, out + kResult * (s - b), true);
       }
     }
     return;
   }
-  static_assert(Width <= 3, "scratch_ holds 3 numbers a spring");
   [[maybe_unused]] const int threads = kernel_threads();
   const std::size_t* begin = incident_begin_.data();
   const std::uint32_t* incident = incident_.data();
@@ -285,7 +201,7 @@ void SpringNetwork::for_each_spring(const Compute& compute, const Apply& apply) 
 #pragma omp for schedule(static)
     for (std::ptrdiff_t c = 0; c < chunks; ++c) {
       const std::size_t b = static_cast<std::size_t>(c) * kChunk;
-      compute(b, std::min(b + kChunk, springs), scratch + Width * b);
+      compute(b, std::min(b + kChunk, springs), scratch + kResult * b);
     }
     // The barrier at the end of the loop: every spring's result is there.
 #pragma omp for schedule(static)
@@ -293,7 +209,7 @@ void SpringNetwork::for_each_spring(const Compute& compute, const Apply& apply) 
       for (std::size_t e = begin[p]; e < begin[p + 1]; ++e) {
         const std::size_t s = incident[e] >> 1;
         const bool j_side = (incident[e] & 1U) != 0;
-        apply(static_cast<std::int32_t>(p), s, scratch + Width * s, j_side);
+        apply(static_cast<std::int32_t>(p), s, scratch + kResult * s, j_side);
       }
     }
   }
@@ -314,53 +230,16 @@ void SpringNetwork::eval_force(double t, CRef x, CRef v, VRef f) const {
     double* fs = f.data();
     const double* m = d_.masses.data();
     const double g = d_.g;
-    const KernelSprings& ks = kernel_springs_;
-    const std::int32_t* is = ks.i.data();
-    const std::int32_t* js = ks.j.data();
-    const double* k = ks.k.data();
-    const double* kd = ks.kd.data();
-    const double* l0 = ks.l0.data();
+    const spring_kernels::Springs springs = kernel_spring_arrays();
+    const spring_kernels::ForceChunk force_chunk = spring_kernels::chosen().force;
     for_each_particle([&](Eigen::Index p) { Vec3Map(fs + 3 * p) = Vec3(0.0, 0.0, -m[p] * g); });
-    for_each_spring<3>(
+    for_each_spring(
         [&](std::size_t begin, std::size_t end, double* out) {
-          // The notes' spring-damper force on i, (k (L - l0) + kd (u . r)) r with u = v_j - v_i;
-          // the force on j is its negative. Two springs at a time in the lanes of one register
-          // where there are, the same operations in the same order as one at a time.
-          std::size_t s = begin;
-#if ODESTUDY_LANES
-          for (; s + 1 < end; s += 2) {
-            const std::int32_t* i = is + s;
-            const std::int32_t* j = js + s;
-            Lanes d[3], u[3];
-            for (int c = 0; c < 3; ++c) {
-              d[c] = lanes(xs[3 * j[0] + c], xs[3 * j[1] + c]) -
-                     lanes(xs[3 * i[0] + c], xs[3 * i[1] + c]);
-              u[c] = lanes(vs[3 * j[0] + c], vs[3 * j[1] + c]) -
-                     lanes(vs[3 * i[0] + c], vs[3 * i[1] + c]);
-            }
-            Lanes fi[3];
-            spring_force_of(d, u, load(k + s), load(kd + s), load(l0 + s), fi);
-            for (int c = 0; c < 3; ++c)
-              store(fi[c], out + 3 * (s - begin) + c, out + 3 * (s + 1 - begin) + c);
-          }
-#endif
-          for (; s < end; ++s) {
-            const double* xi = xs + 3 * is[s];
-            const double* xj = xs + 3 * js[s];
-            const double* vi = vs + 3 * is[s];
-            const double* vj = vs + 3 * js[s];
-            const double d[3] = {xj[0] - xi[0], xj[1] - xi[1], xj[2] - xi[2]};
-            const double u[3] = {vj[0] - vi[0], vj[1] - vi[1], vj[2] - vi[2]};
-            spring_force_of(d, u, k[s], kd[s], l0[s], out + 3 * (s - begin));
-          }
+          // The notes' spring-damper force on i; the force on j is its negative.
+          force_chunk(springs, xs, vs, begin, end, out);
         },
         [&](std::int32_t p, std::size_t /*s*/, const double* fi, bool j_side) {
-          double* fp = fs + 3 * p;
-          if (j_side) {
-            for (int q = 0; q < 3; ++q) fp[q] -= fi[q];
-          } else {
-            for (int q = 0; q < 3; ++q) fp[q] += fi[q];
-          }
+          add_to_particle(fs + 3 * p, fi, j_side);
         });
     if (particle_terms()) {
       const double* rest = d_.rest_positions.data();
@@ -404,36 +283,58 @@ void SpringNetwork::eval_force_jacobians(double t, CRef x, CRef v, SpMat* K, SpM
     // threads. Each spring's blocks are computed by both its particles, arithmetic being cheaper
     // than the memory traffic it saves. An undamped network's D stays zero.
     const bool damped = damped_ && D != nullptr;
-    const bool set_K = K != nullptr && pattern_.begin_refill(*K);
-    const bool set_D = damped && pattern_.begin_refill(*D);
+    bool set_K = K != nullptr && pattern_.begin_refill(*K);
+    bool set_D = damped && pattern_.begin_refill(*D);
     if (D != nullptr && !damped) pattern_.reset(*D);
     const std::size_t* begin = incident_begin_.data();
     const std::uint32_t* incident = incident_.data();
-    for_each_particle([&](Eigen::Index p) {
-      double K_pp[9] = {}, D_pp[9] = {};
-      for (std::size_t e = begin[p]; e < begin[p + 1]; ++e) {
-        const std::size_t s = incident[e] >> 1;
-        const bool j_side = (incident[e] & 1U) != 0;
-        const std::int32_t i = ks.i[s];
-        const std::int32_t j = ks.j[s];
-        const SpringGeometry geo(xs + 3 * i, xs + 3 * j);
-        double B[9];
-        if (K != nullptr) {
-          PairBlock(geo, ks.k[s], ks.kd[s], ks.l0[s], vs + 3 * i, vs + 3 * j, kind).write(geo, B);
-          for (int q = 0; q < 9; ++q) K_pp[q] -= B[q];
-          pattern_.add_column_block(*K, s, j_side, B, set_K);
+    const spring_kernels::Springs springs = kernel_spring_arrays();
+    const spring_kernels::BlocksChunk blocks_chunk = spring_kernels::chosen().blocks;
+    const bool clamp = kind == Stiffness::spring_definite;
+    const bool damper = kind == Stiffness::exact;
+    // Does every entry set (set_K, set_D) have the pattern's row index (begin_refill)?
+    std::atomic<bool> rows_match{true};
+    const auto fill = [&] {
+      for_each_particle([&](Eigen::Index p) {
+        double K_pp[9] = {}, D_pp[9] = {};
+        // The blocks of up to kChunk incident springs at a time, entry q of spring e's at
+        // [q * kChunk + e].
+        double K_blocks[9 * kChunk], D_blocks[9 * kChunk];
+        bool same = true;
+        for (std::size_t first = begin[p]; first < begin[p + 1]; first += kChunk) {
+          const std::size_t count = std::min(kChunk, begin[p + 1] - first);
+          blocks_chunk(springs, xs, vs, incident + first, count, clamp, damper,
+                       K != nullptr ? K_blocks : nullptr, damped ? D_blocks : nullptr);
+          for (std::size_t e = 0; e < count; ++e) {
+            const std::size_t s = incident[first + e] >> 1;
+            const bool j_side = (incident[first + e] & 1U) != 0;
+            const Eigen::Index row = j_side ? ks.i[s] : ks.j[s];
+            if (K != nullptr) {
+              const double* B = K_blocks + e;
+              for (int q = 0; q < 9; ++q) K_pp[q] -= B[q * kChunk];
+              same &= pattern_.add_column_block(*K, s, j_side, row, B, kChunk, set_K);
+            }
+            if (damped && (set_D || ks.kd[s] > 0.0)) {
+              // D_ij = kd r r^T
+              const double* B = D_blocks + e;
+              for (int q = 0; q < 9; ++q) D_pp[q] -= B[q * kChunk];
+              same &= pattern_.add_column_block(*D, s, j_side, row, B, kChunk, set_D);
+            }
+          }
         }
-        if (damped && (set_D || ks.kd[s] > 0.0)) {
-          // D_ij = kd r r^T
-          for (int c = 0; c < 3; ++c)
-            for (int r = 0; r < 3; ++r) B[3 * c + r] = ks.kd[s] * (geo.r[r] * geo.r[c]);
-          for (int q = 0; q < 9; ++q) D_pp[q] -= B[q];
-          pattern_.add_column_block(*D, s, j_side, B, set_D);
-        }
-      }
-      if (K != nullptr) pattern_.set_diagonal(*K, p, K_pp);
-      if (damped) pattern_.set_diagonal(*D, p, D_pp);
-    });
+        if (K != nullptr) same &= pattern_.set_diagonal(*K, p, K_pp, set_K);
+        if (damped) same &= pattern_.set_diagonal(*D, p, D_pp, set_D);
+        if (!same) rows_match.store(false, std::memory_order_relaxed);
+      });
+    };
+    fill();
+    if (!rows_match.load(std::memory_order_relaxed)) {
+      // K or D has another pattern with as many nonzeros a column: start again in the pattern.
+      if (set_K) pattern_.reset(*K);
+      if (set_D) pattern_.reset(*D);
+      set_K = set_D = false;
+      fill();
+    }
     if (K != nullptr && particle_terms()) {
       for_each_particle([&](Eigen::Index p) {
         Mat3 B;
@@ -453,28 +354,18 @@ void SpringNetwork::apply_stiffness(double t, CRef x, CRef v, Stiffness kind, CR
     const double* vs = v.data();
     const double* ps = p.data();
     double* os = out.data();
-    const KernelSprings& ks = kernel_springs_;
+    const spring_kernels::Springs springs = kernel_spring_arrays();
+    const spring_kernels::ProductChunk product_chunk = spring_kernels::chosen().product;
+    const bool clamp = kind == Stiffness::spring_definite;
+    const bool damper = kind == Stiffness::exact;
     for_each_particle([&](Eigen::Index q) { Vec3Map(os + 3 * q).setZero(); });
-    for_each_spring<3>(
+    for_each_spring(
         [&](std::size_t begin, std::size_t end, double* out) {
-          for (std::size_t s = begin; s < end; ++s) {
-            // K_ii p_i + K_ij p_j = B (p_j - p_i) on i, and the negative on j.
-            const std::int32_t i = ks.i[s];
-            const std::int32_t j = ks.j[s];
-            const SpringGeometry geo(xs + 3 * i, xs + 3 * j);
-            const double q[3] = {ps[3 * j] - ps[3 * i], ps[3 * j + 1] - ps[3 * i + 1],
-                                 ps[3 * j + 2] - ps[3 * i + 2]};
-            PairBlock(geo, ks.k[s], ks.kd[s], ks.l0[s], vs + 3 * i, vs + 3 * j, kind)
-                .apply(geo, q, out + 3 * (s - begin));
-          }
+          // K_ii p_i + K_ij p_j = B (p_j - p_i) on i, and the negative on j.
+          product_chunk(springs, xs, vs, ps, clamp, damper, begin, end, out);
         },
         [&](std::int32_t q, std::size_t /*s*/, const double* d, bool j_side) {
-          double* o = os + 3 * q;
-          if (j_side) {
-            for (int c = 0; c < 3; ++c) o[c] -= d[c];
-          } else {
-            for (int c = 0; c < 3; ++c) o[c] += d[c];
-          }
+          add_to_particle(os + 3 * q, d, j_side);
         });
     if (particle_terms()) {
       for_each_particle([&](Eigen::Index q) {

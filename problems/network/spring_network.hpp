@@ -32,17 +32,19 @@
 // description's order (the mesh order: on the cloth, neighbours in the grid are neighbours in
 // the list), stored for them as structure-of-arrays (32-bit endpoints, k, kd, l0), each spring's
 // quantities computed once from one square root and one division (r = d / L as d * (1 / L)).
-// The force and the product compute the springs in chunks of 64 (the force two springs per
-// SSE2 register); on one thread a spring's result then goes straight to its two particles, on
-// more threads (above a size threshold) every spring's result is written per spring and every
-// particle sums those of its incident springs in increasing spring order (owner computes).
-// The assembly always runs owner-computes by block columns (the storage order of K and D):
-// particle p computes its incident springs' blocks, writes them into its column and its
-// diagonal block once, so K and D are written front to back without zeroing first. Either way
-// every particle receives the same contributions in the same order, so the results are bitwise
-// identical on any number of threads (given the same per-spring arithmetic in every loop: no
-// FMA contraction, which the default x86-64 build cannot emit). One thread runs the kernels of
-// one network at a time: the per-spring buffer is the network's own.
+// The per-spring arithmetic (spring_kernels.hpp) runs several springs per register: two with
+// SSE2, four with AVX2 where the processor has it (chosen at run time, bitwise the same
+// results). The force and the product compute the springs in chunks of 64; on one thread a
+// spring's result then goes straight to its two particles, on more threads (above a size
+// threshold) every spring's result is written per spring and every particle sums those of its
+// incident springs in increasing spring order (owner computes). The assembly always runs
+// owner-computes by block columns (the storage order of K and D): particle p computes its
+// incident springs' blocks (up to 64 at a time, several per register), writes them into its
+// column and its diagonal block once, so K and D are written front to back without zeroing
+// first. Either way every particle receives the same contributions in the same order, so the
+// results are bitwise identical on any number of threads (given the same per-spring arithmetic
+// in every loop: no FMA contraction, which the kernels' files are compiled without). One thread
+// runs the kernels of one network at a time: the per-spring buffer is the network's own.
 // Particle forces are evaluated after the kernels, on one thread.
 #pragma once
 
@@ -56,6 +58,7 @@
 #include "odestudy/problems/network/obstacle.hpp"
 #include "odestudy/problems/network/parallel.hpp"
 #include "odestudy/problems/network/particle_force.hpp"
+#include "odestudy/problems/network/spring_kernels.hpp"
 #include "odestudy/problems/problem.hpp"
 #include "odestudy/problems/spring.hpp"
 
@@ -146,15 +149,18 @@ class SpringNetwork : public MechanicalProblem {
     std::vector<std::int32_t> i, j;
     std::vector<double> k, kd, l0;
   };
-  // compute(begin, end, out) writes springs [begin, end)'s Width numbers each; apply(p, s, in,
+  // compute(begin, end, out) writes springs [begin, end)'s 3 numbers each (a stride of
+  // kResult, spring_kernels.hpp); apply(p, s, in,
   // j_side) adds spring s's to particle p (j_side: p is its j). On one thread chunk by chunk,
   // on more all springs into scratch_ and then every particle over its incident springs in
   // order (see the header comment).
-  template <int Width, class Compute, class Apply>
+  template <class Compute, class Apply>
   void for_each_spring(const Compute& compute, const Apply& apply) const;
   // body(p) for every particle p, split between threads.
   template <class Body>
   void for_each_particle(const Body& body) const;
+  // kernel_springs_ as the chunk kernels read them.
+  spring_kernels::Springs kernel_spring_arrays() const;
   // Will the kernels run on more than one thread?
   bool parallel() const;
   // The kernels' spring arrays and each particle's incident springs.
@@ -182,7 +188,8 @@ class SpringNetwork : public MechanicalProblem {
   // The thread counts of the force, the Jacobian assembly and the stiffness product, each
   // chosen by timing (parallel.hpp).
   mutable ThreadChoice force_threads_, jacobian_threads_, product_threads_;
-  mutable std::vector<double> scratch_;  // 3 per spring: the parallel force and product
+  // kResult per spring (spring_kernels.hpp): the parallel force and product.
+  mutable std::vector<double> scratch_;
   BlockPattern pattern_;
   NetworkConstraints constraints_;
   std::vector<std::shared_ptr<const ParticleForce>> particle_forces_;

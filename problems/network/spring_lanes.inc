@@ -1,0 +1,230 @@
+// The spring network's per-spring arithmetic (spring_kernels.hpp), written once for a scalar
+// double and for a register of lanes. Included by spring_kernels.cpp (SSE2) and
+// spring_kernels_avx2.cpp (AVX2), each inside an unnamed namespace, after defining
+//   LaneOps   the register type T, its number of doubles kLanes and its operations: load
+//             (kLanes consecutive doubles), gather3 (out[q] lane l = base[3 idx[l] + q], q < 3,
+//             l < kLanes: the three coordinates of kLanes particles), store, store3 (lane l
+//             of a[q] to out[4 l + q], q < 3: kLanes springs' vectors, one per 4 doubles),
+//             sqrt_of, like (a constant in every lane), less, equal, select
+// so that nothing defined here is shared between the two (no inline function compiled with
+// AVX2 can be picked by the linker for the baseline). Every lane does the operations of the
+// scalar code in the same order. The templates take the operations O (ScalarOps or LaneOps),
+// not the register type, whose attributes a template argument would drop.
+
+struct ScalarOps {
+  using T = double;
+  static constexpr std::size_t kLanes = 1;
+  static double load(const double* a) { return *a; }
+  static void gather3(const double* base, const std::int32_t* idx, double* out) {
+    const double* b = base + 3 * static_cast<std::ptrdiff_t>(*idx);
+    for (int q = 0; q < 3; ++q) out[q] = b[q];
+  }
+  static void store(double a, double* out) { *out = a; }
+  static void store3(const double* a, double* out) {
+    for (int q = 0; q < 3; ++q) out[q] = a[q];
+  }
+  static double sqrt_of(double a) { return std::sqrt(a); }
+  static double like(double c) { return c; }
+  static bool less(double a, double b) { return a < b; }
+  static bool equal(double a, double b) { return a == b; }
+  static double select(bool m, double a, double b) { return m ? a : b; }
+};
+
+template <class O, class T = typename O::T>
+T dot3(const T* a, const T* b) {
+  return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+
+// c_j - c_i of a spring's endpoints, component by component.
+template <class O, class T = typename O::T>
+[[gnu::always_inline]] inline void difference(const double* c, const std::int32_t* i,
+                                              const std::int32_t* j, T* out) {
+  T ci[3], cj[3];
+  O::gather3(c, i, ci);
+  O::gather3(c, j, cj);
+  for (int q = 0; q < 3; ++q) out[q] = cj[q] - ci[q];
+}
+
+// One spring's geometry, the quantities its force and Jacobian blocks share (problems/spring.hpp
+// with r = d / L computed as d * (1 / L): one square root and one division a spring).
+template <class O>
+struct SpringGeometry {
+  using T = typename O::T;
+  T d[3];  // x_j - x_i
+  T L;
+  T inv_L;
+  T r[3];  // d / L
+  explicit SpringGeometry(const T* dx) {
+    for (int c = 0; c < 3; ++c) d[c] = dx[c];
+    L = O::sqrt_of(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    inv_L = O::like(1.0) / L;
+    for (int c = 0; c < 3; ++c) r[c] = d[c] * inv_L;
+  }
+};
+
+// K_ij = a I + b r r^T + e r w^T of a spring and its damper's position term:
+//   spring  k [ t (I - r r^T) + r r^T ] = k t I + k (1 - t) r r^T,  t = 1 - l0 / L (clamped at 0
+//           with `clamp`, Stiffness::spring_definite)
+//   damper  kd / L [ r u^T P + (u . r) P ] = e (u . r) I - e (u . r) r r^T + e r w^T,
+//           e = kd / L, w = u - (u . r) r  (P = I - r r^T; with `damper`, Stiffness::exact, for
+//           the springs with kd > 0; u = v_j - v_i)
+template <class O>
+struct PairBlock {
+  using T = typename O::T;
+  T a, b, e, w[3];
+  PairBlock(const SpringGeometry<O>& g, T k, T kd, T l0, const T* u, bool clamp, bool damper) {
+    const T zero = O::like(0.0);
+    T t = O::like(1.0) - l0 * g.inv_L;
+    if (clamp) t = O::select(O::less(t, zero), zero, t);
+    a = k * t;
+    b = k * (O::like(1.0) - t);
+    e = zero;
+    for (int c = 0; c < 3; ++c) w[c] = zero;
+    if (!damper) return;
+    const auto damped = O::less(zero, kd);
+    const T ed = kd * g.inv_L;
+    const T ur = dot3<O>(u, g.r);
+    for (int c = 0; c < 3; ++c) w[c] = O::select(damped, u[c] - ur * g.r[c], zero);
+    e = O::select(damped, ed, zero);
+    a = O::select(damped, a + ed * ur, a);
+    b = O::select(damped, b - ed * ur, b);
+  }
+  // B column-major into out[9] (9 registers, or 9 doubles for a scalar).
+  void write(const SpringGeometry<O>& g, T* out) const {
+    for (int c = 0; c < 3; ++c) {
+      // b (r_r r_c): exactly symmetric.
+      for (int r = 0; r < 3; ++r) {
+        const T diagonal = r == c ? a : O::like(0.0);
+        out[3 * c + r] = b * (g.r[r] * g.r[c]) + diagonal;
+      }
+    }
+  }
+  // The damper's e r w^T added to write()'s B (only where `damper`).
+  void add_damper(const SpringGeometry<O>& g, T* out) const {
+    for (int c = 0; c < 3; ++c) {
+      for (int r = 0; r < 3; ++r) {
+        const T term = out[3 * c + r] + e * g.r[r] * w[c];
+        out[3 * c + r] = O::select(O::equal(e, O::like(0.0)), out[3 * c + r], term);
+      }
+    }
+  }
+  // B q into out[3].
+  void apply(const SpringGeometry<O>& g, const T* q, bool damper, T* out) const {
+    T rq = b * dot3<O>(g.r, q);
+    if (damper) rq = O::select(O::equal(e, O::like(0.0)), rq, rq + e * dot3<O>(w, q));
+    for (int c = 0; c < 3; ++c) out[c] = a * q[c] + rq * g.r[c];
+  }
+};
+
+// Spring s's (ScalarOps) or springs s .. s + kLanes - 1's (LaneOps) force on i into out[0 .. 2]
+// (out[4 .. 6], ...).
+template <class O>
+void force_of(const spring_kernels::Springs& sp, const double* x, const double* v, std::size_t s,
+              double* out) {
+  using T = typename O::T;
+  T d[3], u[3];
+  difference<O>(x, sp.i + s, sp.j + s, d);
+  difference<O>(v, sp.i + s, sp.j + s, u);
+  const SpringGeometry<O> g(d);
+  const T c = O::load(sp.k + s) * (g.L - O::load(sp.l0 + s)) + O::load(sp.kd + s) * dot3<O>(u, g.r);
+  const T f[3] = {c * g.r[0], c * g.r[1], c * g.r[2]};
+  O::store3(f, out);
+}
+
+// The same for K_ij (p_j - p_i).
+template <class O>
+void product_of(const spring_kernels::Springs& sp, const double* x, const double* v,
+                const double* p, bool clamp, bool damper, std::size_t s, double* out) {
+  using T = typename O::T;
+  T d[3], q[3], u[3] = {};
+  difference<O>(x, sp.i + s, sp.j + s, d);
+  difference<O>(p, sp.i + s, sp.j + s, q);
+  if (damper) difference<O>(v, sp.i + s, sp.j + s, u);
+  const SpringGeometry<O> g(d);
+  const PairBlock<O> B(g, O::load(sp.k + s), O::load(sp.kd + s), O::load(sp.l0 + s), u, clamp,
+                       damper);
+  T Bq[3];
+  B.apply(g, q, damper, Bq);
+  O::store3(Bq, out);
+}
+
+// The K_ij block (K != nullptr) and D_ij = kd r r^T block (D != nullptr) of spring s (or
+// springs s ..), entry q of the column-major block at K[q * kChunk], D[q * kChunk].
+template <class O>
+void blocks_of(const spring_kernels::Springs& sp, const double* x, const double* v, bool clamp,
+               bool damper, std::size_t s, double* K, double* D) {
+  using T = typename O::T;
+  constexpr std::size_t stride = spring_kernels::kChunk;
+  T d[3], u[3] = {};
+  difference<O>(x, sp.i + s, sp.j + s, d);
+  if (damper) difference<O>(v, sp.i + s, sp.j + s, u);
+  const SpringGeometry<O> g(d);
+  T B[9];
+  if (K != nullptr) {
+    const PairBlock<O> P(g, O::load(sp.k + s), O::load(sp.kd + s), O::load(sp.l0 + s), u, clamp,
+                         damper);
+    P.write(g, B);
+    if (damper) P.add_damper(g, B);
+    for (int q = 0; q < 9; ++q) O::store(B[q], K + q * stride);
+  }
+  if (D != nullptr) {
+    const T kd = O::load(sp.kd + s);
+    for (int c = 0; c < 3; ++c)
+      for (int r = 0; r < 3; ++r) O::store(kd * (g.r[r] * g.r[c]), D + (3 * c + r) * stride);
+  }
+}
+
+// Springs [begin, end) through `lane` kLanes at a time, the rest through `single` one by one.
+template <class Lane, class Single>
+void over_chunk(std::size_t begin, std::size_t end, double* out, const Lane& lane,
+                const Single& single) {
+  std::size_t s = begin;
+  const auto at = [&](std::size_t t) {
+    return out == nullptr ? nullptr : out + spring_kernels::kResult * (t - begin);
+  };
+  for (; s + LaneOps::kLanes <= end; s += LaneOps::kLanes) lane(s, at(s));
+  for (; s < end; ++s) single(s, at(s));
+}
+
+void force_chunk(const spring_kernels::Springs& sp, const double* x, const double* v,
+                 std::size_t begin, std::size_t end, double* out) {
+  over_chunk(
+      begin, end, out, [&](std::size_t s, double* o) { force_of<LaneOps>(sp, x, v, s, o); },
+      [&](std::size_t s, double* o) { force_of<ScalarOps>(sp, x, v, s, o); });
+}
+
+void product_chunk(const spring_kernels::Springs& sp, const double* x, const double* v,
+                   const double* p, bool clamp, bool damper, std::size_t begin, std::size_t end,
+                   double* out) {
+  over_chunk(
+      begin, end, out,
+      [&](std::size_t s, double* o) { product_of<LaneOps>(sp, x, v, p, clamp, damper, s, o); },
+      [&](std::size_t s, double* o) { product_of<ScalarOps>(sp, x, v, p, clamp, damper, s, o); });
+}
+
+void blocks_chunk(const spring_kernels::Springs& sp, const double* x, const double* v,
+                  const std::uint32_t* incident, std::size_t count, bool clamp, bool damper,
+                  double* K, double* D) {
+  // The incident springs' records side by side, so that lanes load them as consecutive springs.
+  constexpr std::size_t chunk = spring_kernels::kChunk;
+  std::int32_t i[chunk], j[chunk];
+  double k[chunk], kd[chunk], l0[chunk];
+  for (std::size_t e = 0; e < count; ++e) {
+    const std::size_t s = incident[e] >> 1;
+    i[e] = sp.i[s];
+    j[e] = sp.j[s];
+    k[e] = sp.k[s];
+    kd[e] = sp.kd[s];
+    l0[e] = sp.l0[s];
+  }
+  const spring_kernels::Springs local{i, j, k, kd, l0};
+  const auto at = [](double* a, std::size_t e) { return a == nullptr ? nullptr : a + e; };
+  over_chunk(
+      0, count, nullptr,
+      [&](std::size_t e, double*) {
+        blocks_of<LaneOps>(local, x, v, clamp, damper, e, at(K, e), at(D, e));
+      },
+      [&](std::size_t e, double*) {
+        blocks_of<ScalarOps>(local, x, v, clamp, damper, e, at(K, e), at(D, e));
+      });
+}

@@ -1,0 +1,171 @@
+// The spring kernels' versions (problems/network/spring_kernels.hpp) give bitwise the same
+// force, K and D for every stiffness kind, and K p, on a stirred cloth, a stirred soft body and
+// a cloth whose dampers are off on every third spring (so that the damper terms' lanes differ
+// within a register); on one thread and, for the cloth at n = 64 (above the kernels' serial
+// threshold), on two threads against the baseline on one. Skipped where the processor has no
+// AVX2 (then only the baseline exists). And the assembly's refill does not misfill a matrix
+// whose pattern differs from the network's only in its row indices.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <memory>
+
+#include "odestudy/problems/cloth/cloth.hpp"
+#include "odestudy/problems/network/spring_kernels.hpp"
+#include "odestudy/problems/softbody/softbody.hpp"
+
+namespace odestudy {
+namespace {
+
+constexpr Stiffness kKinds[] = {Stiffness::exact, Stiffness::spring, Stiffness::spring_definite};
+
+Parameters cloth_with(int n) {
+  Parameters q(cloth_parameters());
+  q.set("n", std::to_string(n));
+  return q;
+}
+
+// The cloth's springs with the damper of every third one removed.
+std::unique_ptr<SpringNetwork> partly_damped_cloth() {
+  const Parameters q = cloth_with(24);
+  NetworkDescription d = cloth_description(q);
+  for (std::size_t s = 0; s < d.springs.size(); s += 3) d.springs[s].spring.kd = 0.0;
+  return std::make_unique<SpringNetwork>(q, std::move(d));
+}
+
+// A state with stretched and compressed springs (both signs of the transverse factor), moving.
+struct State {
+  Vec x, v, p;
+  explicit State(const SpringNetwork& net) {
+    double shortest = INFINITY;
+    for (const NetworkSpring& s : net.springs()) shortest = std::min(shortest, s.spring.l0);
+    const Eigen::Index dofs = net.dofs();
+    x = net.rest_positions();
+    v.resize(dofs);
+    p.resize(dofs);
+    for (Eigen::Index k = 0; k < dofs; ++k) {
+      x[k] += 0.2 * shortest * std::sin(1.3 * static_cast<double>(k));
+      v[k] = std::cos(0.7 * static_cast<double>(k));
+      p[k] = std::sin(0.11 * static_cast<double>(k));
+    }
+  }
+};
+
+struct Outputs {
+  Vec f;
+  std::vector<Vec> Kp;
+  std::vector<SpMat> K, D;
+};
+
+Outputs evaluate(const SpringNetwork& net, const State& s, KernelIsa isa, int threads) {
+  EXPECT_TRUE(set_kernel_isa(isa));
+  EXPECT_EQ(kernel_isa(), isa);
+  const ScopedKernelThreads scope(threads);
+  Outputs o;
+  o.f.resize(net.dofs());
+  net.force(0.0, s.x, s.v, o.f);
+  for (Stiffness kind : kKinds) {
+    o.Kp.emplace_back(net.dofs());
+    net.apply_stiffness(0.0, s.x, s.v, kind, s.p, o.Kp.back());
+    o.K.emplace_back();
+    o.D.emplace_back();
+    net.force_jacobians(0.0, s.x, s.v, &o.K.back(), &o.D.back(), kind);
+  }
+  return o;
+}
+
+// Bitwise equal (NaN and signed zeros included), and not all zero.
+void expect_same_bits(const double* a, const double* b, Eigen::Index size, const char* what) {
+  ASSERT_GT(size, 0) << what;
+  EXPECT_EQ(std::memcmp(a, b, sizeof(double) * static_cast<std::size_t>(size)), 0) << what;
+  double largest = 0.0;
+  for (Eigen::Index k = 0; k < size; ++k) largest = std::max(largest, std::abs(a[k]));
+  EXPECT_GT(largest, 0.0) << what;
+}
+
+void expect_same(const Outputs& a, const Outputs& b) {
+  expect_same_bits(a.f.data(), b.f.data(), a.f.size(), "force");
+  for (std::size_t k = 0; k < std::size(kKinds); ++k) {
+    SCOPED_TRACE(static_cast<int>(kKinds[k]));
+    expect_same_bits(a.Kp[k].data(), b.Kp[k].data(), a.Kp[k].size(), "K p");
+    ASSERT_EQ(a.K[k].nonZeros(), b.K[k].nonZeros());
+    ASSERT_EQ(a.D[k].nonZeros(), b.D[k].nonZeros());
+    expect_same_bits(a.K[k].valuePtr(), b.K[k].valuePtr(), a.K[k].nonZeros(), "K");
+    expect_same_bits(a.D[k].valuePtr(), b.D[k].valuePtr(), a.D[k].nonZeros(), "D");
+  }
+}
+
+// Compares the versions on `net`, restoring the chosen one.
+void compare_versions(const SpringNetwork& net, int avx2_threads) {
+  const KernelIsa chosen = kernel_isa();
+  if (!set_kernel_isa(KernelIsa::avx2)) GTEST_SKIP() << "the processor has no AVX2";
+  const State s(net);
+  const Outputs baseline = evaluate(net, s, KernelIsa::baseline, 1);
+  const Outputs avx2 = evaluate(net, s, KernelIsa::avx2, avx2_threads);
+  expect_same(baseline, avx2);
+  set_kernel_isa(chosen);
+}
+
+TEST(SpringKernels, Avx2GivesTheBaselineBitsOnACloth) {
+  compare_versions(Cloth(cloth_with(24)), 1);
+}
+
+TEST(SpringKernels, Avx2GivesTheBaselineBitsOnASoftBody) {
+  const SoftBody body{Parameters(softbody_parameters())};
+  ASSERT_GT(body.springs().size(), 100U);
+  compare_versions(body, 1);
+}
+
+TEST(SpringKernels, Avx2GivesTheBaselineBitsWithSomeDampersOff) {
+  compare_versions(*partly_damped_cloth(), 1);
+}
+
+// n = 64: 23938 springs, above the serial threshold, so two threads take the parallel path.
+TEST(SpringKernels, Avx2OnTwoThreadsGivesTheBaselineBitsOnOne) {
+  compare_versions(Cloth(cloth_with(64)), 2);
+}
+
+// The refill checks the row indices of a matrix with the pattern's column starts as it writes
+// (BlockPattern::begin_refill): one whose last entry of a column has another row is not
+// misfilled but rebuilt to the network's pattern, bitwise the values of a fresh assembly.
+TEST(SpringKernels, RefillRebuildsAMatrixWithOtherRowsInTheSameColumns) {
+  const Cloth cloth(cloth_with(8));
+  const State s(cloth);
+  for (Stiffness kind : kKinds) {
+    SCOPED_TRACE(static_cast<int>(kind));
+    SpMat K, D;
+    cloth.force_jacobians(0.0, s.x, s.v, &K, &D, kind);
+    SpMat K_other = K, D_other = D;
+    for (SpMat* m : {&K_other, &D_other}) {
+      // The first column whose last row is not the matrix's last: moved there, still sorted.
+      Eigen::Index c = 0;
+      while (m->innerIndexPtr()[m->outerIndexPtr()[c + 1] - 1] == m->rows() - 1) ++c;
+      ASSERT_LT(c, m->cols());
+      m->innerIndexPtr()[m->outerIndexPtr()[c + 1] - 1] = static_cast<int>(m->rows() - 1);
+      ASSERT_NE(std::memcmp(m->innerIndexPtr(), K.innerIndexPtr(), sizeof(int) * K.nonZeros()), 0);
+    }
+    cloth.force_jacobians(0.0, s.x, s.v, &K_other, &D_other, kind);
+    for (const auto& [refilled, fresh] : {std::pair{&K_other, &K}, std::pair{&D_other, &D}}) {
+      ASSERT_EQ(refilled->nonZeros(), fresh->nonZeros());
+      EXPECT_EQ(std::memcmp(refilled->innerIndexPtr(), fresh->innerIndexPtr(),
+                            sizeof(int) * fresh->nonZeros()),
+                0);
+      EXPECT_EQ(std::memcmp(refilled->outerIndexPtr(), fresh->outerIndexPtr(),
+                            sizeof(int) * (fresh->outerSize() + 1)),
+                0);
+      expect_same_bits(refilled->valuePtr(), fresh->valuePtr(), fresh->nonZeros(), "values");
+    }
+  }
+}
+
+TEST(SpringKernels, BaselineIsAlwaysAvailable) {
+  const KernelIsa chosen = kernel_isa();
+  EXPECT_TRUE(set_kernel_isa(KernelIsa::baseline));
+  EXPECT_EQ(kernel_isa(), KernelIsa::baseline);
+  EXPECT_EQ(kernel_isa_name(KernelIsa::baseline), "baseline");
+  set_kernel_isa(chosen);
+}
+
+}  // namespace
+}  // namespace odestudy
