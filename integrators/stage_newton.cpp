@@ -103,6 +103,7 @@ void StageNewton::init(const Problem& p, Eigen::Index n) {
       !potential_unavailable(p, full_system_, finite_differences_);
   if (potential_) {
     for (Vec* v : {&w_, &grad_, &dw_, &w_trial_, &w_probe_, &d_w_}) v->resize(unknowns);
+    simplified_.resize(n);
     K_definite_ = SpMat();
     A_definite_ = ImplicitSystemMatrix();
   }
@@ -197,18 +198,23 @@ StepStatus StageNewton::solve_velocity_block(const MechanicalSystem& m, double t
                     theta_h, theta_h * theta_h);
     return StepStatus::linear_solve_failed;
   }
+  velocity_block_step(theta_h, dz_);
+  return StepStatus::ok;
+}
+
+void StageNewton::velocity_block_step(double theta_h, Vec& dz) {
   // b = -M g_v - theta h K g_x on free DOFs, -g_v (= 0) on fixed ones
+  const Eigen::Index n = mass_.size();
   const auto g_x = g_.head(n);
   const auto g_v = g_.tail(n);
   k_g_.noalias() = K_ * g_x;
   b_v_ = (mass_.array() > 0.0).select(-mass_.cwiseProduct(g_v) - theta_h * k_g_, -g_v);
   if (dense_) {
-    dz_.tail(n) = dense_lu_.solve(b_v_);
+    dz.tail(n) = dense_lu_.solve(b_v_);
   } else {
-    dz_.tail(n) = block_lu_->lu.solve(b_v_);
+    dz.tail(n) = block_lu_->lu.solve(b_v_);
   }
-  dz_.head(n) = -g_x + theta_h * dz_.tail(n);  // dx = -g_x + theta h dv
-  return StepStatus::ok;
+  dz.head(n) = -g_x + theta_h * dz.tail(n);  // dx = -g_x + theta h dv
 }
 
 double StageNewton::incremental_potential(const MechanicalSystem& m, CRef x, CRef v, double s,
@@ -242,6 +248,11 @@ void StageNewton::potential_gradient(CRef x, CRef v, double s) {
                        s * grad_) /
                           (s * s),
                       0.0);
+}
+
+double StageNewton::scaled_squared_norm(const Vec& dz, double theta_h) {
+  const Eigen::Index n = dz.size() / 2;
+  return dz.head(n).squaredNorm() / (theta_h * theta_h) + dz.tail(n).squaredNorm();
 }
 
 StepStatus StageNewton::definite_direction(const MechanicalSystem& m, double ts, double s, long it,
@@ -283,16 +294,15 @@ double StageNewton::residual(const Problem& p, double ts, double h, double theta
   u_ = y + theta * (z - y);  // stage value u = y + theta (z - y)
   p.rhs(ts, u_, fu_);
   g_ = z - y - h * fu_;  // G(z) = z - y - h f(ts, u)
-  if (!split_) return g_.squaredNorm();
-  const Eigen::Index n = g_.size() / 2;
-  const double theta_h = theta * h;
-  return g_.head(n).squaredNorm() / (theta_h * theta_h) + g_.tail(n).squaredNorm();
+  return split_ ? scaled_squared_norm(g_, theta * h) : g_.squaredNorm();
 }
 
 StepStatus StageNewton::solve(const Problem& p, double t, double h, double theta, const Vec& y,
                               Vec& z, StepStats& stats) {
   constexpr double kArmijo = 1e-4;    // c: the decrease demanded, a fraction of the linear one
   constexpr double kAlphaMin = 1e-8;  // below this the line search has stalled
+  // Deuflhard's restricted monotonicity test at the full step, 1 - lambda / 4 at lambda = 1
+  constexpr double kContraction = 0.75;
   const double ts = t + theta * h;
   // z holds the predictor on entry (ThetaMethod::step)
   double phi = residual(p, ts, h, theta, y, z);  // |S G(z)|^2 (twice the merit)
@@ -332,9 +342,26 @@ StepStatus StageNewton::solve(const Problem& p, double t, double h, double theta
       w_trial_ = x + theta * (trial_.head(n) - x);  // the stage position of z + dz
       dw_ = w_trial_ - w_;
       double slope = grad_.dot(dw_);
-      if (slope < 0.0 && (-slope <= noise ||
-                          incremental_potential(m, x, v, s, w_trial_) <= e_0 + kArmijo * slope)) {
+      const double e_full = incremental_potential(m, x, v, s, w_trial_);
+      bool take = slope < 0.0 && (-slope <= noise || e_full <= e_0 + kArmijo * slope);
+      double contraction = std::numeric_limits<double>::quiet_NaN();
+      const double residual_inf = g_.lpNorm<Eigen::Infinity>();  // |G(z)|_inf, for the trace
+      if (!take && e_full <= e_0 + noise) {
+        // E does not rise (to its rounding) though the step is no Armijo descent: take it if
+        // Newton contracts there, |simplified step| <= kContraction |dz| (the simplified step
+        // from this iterate's factorization and the trial's residual, which is the next
+        // iteration's if taken).
+        const double dz_squared = scaled_squared_norm(dz_, s);
         phi = residual(p, ts, h, theta, y, trial_);
+        velocity_block_step(s, simplified_);
+        contraction = std::sqrt(scaled_squared_norm(simplified_, s) / dz_squared);
+        take = contraction <= kContraction;                // NaN: not taken
+        if (!take) phi = residual(p, ts, h, theta, y, z);  // u_, f(u_), g_ at z again
+      }
+      if (take) {
+        if (trace_)
+          trace_({it, &z, &trial_, step, residual_inf, e_0, e_full, true, 0.0, contraction});
+        if (std::isnan(contraction)) phi = residual(p, ts, h, theta, y, trial_);
         z = trial_;
         continue;
       }
@@ -382,7 +409,12 @@ StepStatus StageNewton::solve(const Problem& p, double t, double h, double theta
           w_trial_ = w_probe_;
         }
       }
-      state_of_stage(x, v, s, theta, w_trial_, z);
+      trial_ = z;
+      state_of_stage(x, v, s, theta, w_trial_, trial_);
+      if (trace_)
+        trace_({it, &z, &trial_, step, residual_inf, e_0, e_alpha, false, alpha,
+                std::numeric_limits<double>::quiet_NaN()});
+      z = trial_;
       phi = residual(p, ts, h, theta, y, z);
       continue;
     }

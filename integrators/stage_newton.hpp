@@ -41,7 +41,21 @@
 //      c grad E_k . dw_N with grad E_k . dw_N < 0 (dw_N = theta dx_N): where every full step
 //      passes, the iterates are plain Newton's bit for bit; a descent step whose predicted
 //      decrease -grad E_k . dw_N is below E's rounding error (dofs x eps x the magnitude of
-//      its terms: near the root, where E cannot see the step) is taken as well;
+//      its terms: near the root, where E cannot see the step) is taken as well. Else, if it
+//      does not raise E_k beyond that rounding error, it is taken when Newton contracts
+//      there: the simplified Newton step dz_s = -(dG/dz(z))^-1 G(z + dz) (this iterate's
+//      factorization, one more back-substitution) has |S dz_s|_2 <= 3/4 |S dz|_2, S as for
+//      armijo below (P. Deuflhard, "Newton Methods for Nonlinear Problems", Springer 2004,
+//      sec. 3.3: the restricted monotonicity test 1 - lambda / 4 at lambda = 1; affine
+//      invariant, so blind neither to E's rounding nor to the scaling of G). Needed near a
+//      root where E_k is not convex along the step (buckling) or the dampers' position
+//      terms make dG/dz unsymmetric: there the full step can rise E_k's linear model by a
+//      few rounding errors, E cannot judge the rest, and the definite direction, whose
+//      matrix is not dG/dz, crept away from the root (measured: step 18 of the n = 64 cloth
+//      at h = 1/60 failed at 100 iterations; from iteration 16 on, where plain Newton
+//      converges in 6, all 85 took the definite direction, the first 30 below E's rounding
+//      error; with the test it converges in 22, README, "Newton systems"). A rejected test
+//      costs two right-hand sides (the trial's and the iterate's again);
 //   3. otherwise (one backtrack counted) the direction dw above (one Cholesky factorization,
 //      counted in `factorizations`), backtracked from alpha = 1 until E_k(w + alpha dw) <=
 //      E_k(w) + c alpha grad E_k . dw (quadratic interpolation in [alpha/10, alpha/2], each
@@ -50,7 +64,8 @@
 //      whose stage position is w + alpha dw and whose g_x is 0 (v_u = (w - x) / s; fixed DOFs
 //      keep theirs).
 // E_k is re-frozen at every iterate, so without dampers the accepted iterates decrease one
-// function E; with them each decreases the E of its iterate. U is the problem's potential
+// function E (a step taken by the contraction test: do not raise it beyond its rounding);
+// with them each does so for the E of its iterate. U is the problem's potential
 // (springs, anchors, gravity, penalty contact), evaluated with neither a force nor a counted
 // right-hand side; a rejected trial costs one potential evaluation, an accepted one the next
 // iteration's residual as before; a doubling after an accepted full step (below) one each.
@@ -123,6 +138,7 @@
 #include <Eigen/LU>
 #include <Eigen/SparseLU>
 
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -132,6 +148,22 @@
 #include "odestudy/integrators/sparse_cholesky.hpp"
 
 namespace odestudy {
+
+// One iteration of StageNewton::solve that takes a step (newton_line_search=potential/auto),
+// for diagnosis and tests; the states are valid during the call only.
+struct NewtonIterate {
+  long iteration = 0;
+  const Vec* state = nullptr;  // z_k
+  const Vec* next = nullptr;   // z_{k+1}
+  double update = 0.0;         // |dz|_inf of the full Newton step of the true G at z_k
+  double residual = 0.0;       // |G(z_k)|_inf
+  double merit = 0.0;          // E_k(w_k)
+  double merit_next = 0.0;     // E_k(w_{k+1})
+  bool full_step = false;      // the full Newton step taken
+  double alpha = 0.0;          // the definite direction's step length (0: the full Newton step)
+  // |S simplified step|_2 / |S dz|_2 where the contraction test was made, else NaN
+  double contraction = 0.0;
+};
 
 class StageNewton {
  public:
@@ -147,6 +179,8 @@ class StageNewton {
   // z: the predictor on entry, the solution on success.
   [[nodiscard]] StepStatus solve(const Problem& p, double t, double h, double theta, const Vec& y,
                                  Vec& z, StepStats& stats);
+  // Called after every iteration of the potential descent that takes a step.
+  void set_trace(std::function<void(const NewtonIterate&)> trace) { trace_ = std::move(trace); }
 
  private:
   void jacobian(const Problem& p, double t, const Vec& u);  // J_ = df/dy(t, u)
@@ -156,6 +190,10 @@ class StageNewton {
   [[nodiscard]] StepStatus solve_full(double theta, double h, long it, StepStats& stats);
   [[nodiscard]] StepStatus solve_velocity_block(const MechanicalSystem& m, double ts,
                                                 double theta_h, long it, StepStats& stats);
+  // dz = the Newton step for the residual g_ from the block's current factorization.
+  void velocity_block_step(double theta_h, Vec& dz);
+  // |S dz|_2^2 with S = diag(I / (theta h), I) on dz = [dx; dv]: both halves in velocity units.
+  static double scaled_squared_norm(const Vec& dz, double theta_h);
   // The factorization of the velocity block A_v_ (dense or sparse).
   [[nodiscard]] bool factorize_velocity_block();
 
@@ -210,6 +248,8 @@ class StageNewton {
   ImplicitSystemMatrix A_definite_;
   SparseCholesky cholesky_;
   Vec w_, grad_, dw_, w_trial_, w_probe_, d_w_;
+  Vec simplified_;
+  std::function<void(const NewtonIterate&)> trace_;
 };
 
 // A one-stage implicit method y_{k+1} = z with G(z) = 0 for a fixed theta.

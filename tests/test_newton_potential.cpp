@@ -17,6 +17,11 @@
 // potential keep plain Newton (auto) or refuse `potential`.
 #include <gtest/gtest.h>
 
+#include <Eigen/SparseLU>
+
+#include <cmath>
+#include <functional>
+
 #include "newton_runs.hpp"
 #include "odestudy/integrators/registry.hpp"
 #include "odestudy/integrators/stage_newton.hpp"
@@ -36,16 +41,23 @@ struct Solve {
   Vec z;
   StepStats stats;
 };
-// One stage solve from z = y at t = 0; on a failure z is the last iterate (the k-th with
-// max_iterations = k).
-Solve solve_stage(const Problem& p, double h, double theta, const std::string& line_search,
-                  long max_iterations = 100) {
+// One stage solve from z = y at time t (solve_stage: the initial state at t = 0); on a failure
+// z is the last iterate (the k-th with max_iterations = k); trace is called at each iteration
+// that takes a step.
+Solve solve_stage_from(const Problem& p, const Vec& y, double t, double h, double theta,
+                       const std::string& line_search, long max_iterations,
+                       std::function<void(const NewtonIterate&)> trace = {}) {
   StageNewton newton(options(line_search, max_iterations));
-  const Vec y = p.initial_state();
   newton.init(p, y.size());
+  newton.set_trace(std::move(trace));
   Solve s{StepStatus::ok, y, {}};
-  s.status = newton.solve(p, 0.0, h, theta, y, s.z, s.stats);
+  s.status = newton.solve(p, t, h, theta, y, s.z, s.stats);
   return s;
+}
+Solve solve_stage(const Problem& p, double h, double theta, const std::string& line_search,
+                  long max_iterations = 100, std::function<void(const NewtonIterate&)> trace = {}) {
+  return solve_stage_from(p, p.initial_state(), 0.0, h, theta, line_search, max_iterations,
+                          std::move(trace));
 }
 
 // E_k and grad E_k from the problem, at the old state y, for the iterate with stage
@@ -57,7 +69,8 @@ struct IncrementalPotential {
   SpMat D;  // at w_k
   Vec w_k;
 
-  IncrementalPotential(const Problem& p, const Vec& y, double h, double theta, const Vec& z)
+  IncrementalPotential(const Problem& p, const Vec& y, double h, double theta, const Vec& z,
+                       double t = 0.0)
       : m(*p.mechanical()), s(theta * h) {
     const Eigen::Index n = m.dofs();
     x = y.head(n);
@@ -65,7 +78,7 @@ struct IncrementalPotential {
     const Vec& w = m.inverse_mass();
     mass = (w.array() > 0.0).select(w.array().inverse(), 0.0).matrix();
     w_k = x + theta * (z.head(n) - x);
-    EXPECT_TRUE(m.force_jacobians(0.0, w_k, (w_k - x) / s, nullptr, &D));
+    EXPECT_TRUE(m.force_jacobians(t + s, w_k, (w_k - x) / s, nullptr, &D));
   }
   // E_k(w); noise: the bound on its rounding error, dofs eps times its terms' magnitudes.
   double operator()(const Vec& w, double* noise = nullptr) const {
@@ -151,7 +164,13 @@ long check_descent(const Problem& cloth, double h, double theta) {
     z = capped.z;
   }
   EXPECT_GE(checked, 2) << at;
-  const Solve full = solve_stage(cloth, h, theta, "potential");
+  // Every step here is taken by E's Armijo test or the definite direction, none by the
+  // contraction test (which the checks above would not cover).
+  long contracting = 0;
+  const Solve full = solve_stage(cloth, h, theta, "potential", 100, [&](const NewtonIterate& i) {
+    contracting += i.full_step && !std::isnan(i.contraction) ? 1 : 0;
+  });
+  EXPECT_EQ(contracting, 0) << at;
   EXPECT_EQ(full.status, StepStatus::ok) << at << ": " << full.stats.message;
   EXPECT_EQ(full.stats.newton_iterations, k) << at;
   StageNewton plain(options("none", 1));
@@ -265,6 +284,72 @@ TEST(NewtonPotential, ProblemsWithoutPotentialKeepPlainNewton) {
   o.set("newton_line_search", "potential");
   o.set("jacobian", "finite-difference");
   EXPECT_TRUE(make_integrator("implicit-euler", o)->not_applicable(*cloth).has_value());
+}
+
+// The contraction test (stage_newton.hpp, step 2), measured where it is needed: step 18 of the
+// default n = 64 cloth under implicit-euler at h = 1/60 (before it, that step failed at the cap
+// of 100 iterations: near the root the full Newton steps rose E_k's linear model by a few
+// rounding errors, E could not resolve the rest, and the definite direction crept away from
+// the root; README, "Newton systems"). The step converges; at every step taken by the
+// contraction test E_k did not rise beyond its rounding error, and the simplified Newton step
+// from an independent factorization (the 2n system I - h J from the problem's Jacobian, Eigen's
+// SparseLU) is at most 3/4 of the Newton step, in the scaled norm |S dz|_2; one plain Newton
+// iteration from the result passes the stopping test.
+TEST(NewtonPotential, ContractingStepsConvergeNearTheRootSlow) {
+  auto cloth = make_problem("cloth", {"n=64"});
+  const double h = 1.0 / 60.0;
+  const double theta = 1.0;
+  const long before = 17;
+  NewtonRun run = run_newton_steps(
+      *cloth, "implicit-euler", Parameters(find_integrator("implicit-euler")->options), h, before);
+  ASSERT_EQ(run.states.size(), static_cast<std::size_t>(before));
+  const Vec y = run.states.back();
+  const double t = h * static_cast<double>(before);
+  struct Contracting {
+    Vec z, next;
+    double contraction;
+  };
+  std::vector<Contracting> steps;
+  const Solve step =
+      solve_stage_from(*cloth, y, t, h, theta, "auto", 100, [&](const NewtonIterate& i) {
+        if (i.full_step && !std::isnan(i.contraction))
+          steps.push_back({*i.state, *i.next, i.contraction});
+      });
+  ASSERT_EQ(step.status, StepStatus::ok) << step.stats.message;
+  ASSERT_GE(steps.size(), 1U);
+  const Eigen::Index n = y.size();
+  const Eigen::Index dofs = n / 2;
+  const auto g_of = [&](const Vec& z) {  // G(z) = z - y - h f(t + h, y + theta (z - y))
+    Vec f(n);
+    cloth->rhs(t + theta * h, y + theta * (z - y), f);
+    return Vec(z - y - h * f);
+  };
+  const auto scaled = [&](const Vec& dz) {  // |S dz|_2
+    return std::sqrt(dz.head(dofs).squaredNorm() / (theta * h * theta * h) +
+                     dz.tail(dofs).squaredNorm());
+  };
+  for (const Contracting& c : steps) {
+    const IncrementalPotential e(*cloth, y, h, theta, c.z, t);
+    double noise = 0.0;
+    const double e_k = e(e.w_k, &noise);
+    EXPECT_LE(e(stage_position(*cloth, y, theta, c.next)), e_k + noise);
+    SpMat J;
+    ASSERT_TRUE(cloth->jacobian(t + theta * h, y + theta * (c.z - y), J));
+    SpMat A(n, n);
+    A.setIdentity();
+    A -= (theta * h) * J;
+    Eigen::SparseLU<SpMat> lu(A);
+    ASSERT_EQ(lu.info(), Eigen::Success);
+    const Vec dz = lu.solve(-g_of(c.z));
+    const Vec simplified = lu.solve(-g_of(c.next));
+    const double contraction = scaled(simplified) / scaled(dz);
+    EXPECT_LE(contraction, 0.75) << "the solver's " << c.contraction;
+  }
+  StageNewton plain(options("none", 1));
+  plain.init(*cloth, n);
+  Vec again = step.z;
+  StepStats stats;
+  EXPECT_EQ(plain.solve(*cloth, t, h, theta, y, again, stats), StepStatus::ok) << stats.message;
 }
 
 }  // namespace
