@@ -4,7 +4,8 @@
 // first kSteps steps of the fall (init() and its symbolic analysis outside the timing), so that
 // factor-pcg's cycle of refactorizations is in every measurement. Solvers: jacobi (today's CG),
 // ic (IC(0) CG), cholmod (the refactor-every-step baseline), factor-pcg (CG preconditioned by
-// an earlier step's factor), auto (the default: ic or cholmod by size, kAutoIcDofs).
+// an earlier step's factor), mg (CG preconditioned by a geometric multigrid V-cycle), auto
+// (the default: ic or cholmod by size, kAutoIcDofs).
 //
 // Counters: ms a step, steps and simulated seconds per wall second, CG iterations,
 // factorizations and fallbacks a step, and the bytes a particle of the solver's storage
@@ -43,7 +44,7 @@ struct MethodSolvers {
   std::vector<const char*> solvers;
 };
 const MethodSolvers kMethods[] = {
-    {"baraff-witkin", {"jacobi", "ic", "cholmod", "factor-pcg", "auto"}},
+    {"baraff-witkin", {"jacobi", "ic", "cholmod", "factor-pcg", "mg", "auto"}},
     {"implicit-euler-cg", {"cholmod"}},
 };
 

@@ -106,10 +106,11 @@ struct SolverName {
   const char* name;
   LinearSolver solver;
 };
-constexpr std::array<SolverName, 5> kSolverNames = {{{"jacobi", LinearSolver::jacobi},
+constexpr std::array<SolverName, 6> kSolverNames = {{{"jacobi", LinearSolver::jacobi},
                                                      {"ic", LinearSolver::ic},
                                                      {"cholmod", LinearSolver::cholmod},
                                                      {"factor-pcg", LinearSolver::factor_pcg},
+                                                     {"mg", LinearSolver::mg},
                                                      {"auto", LinearSolver::automatic}}};
 
 std::vector<std::string> solver_names() {
@@ -133,10 +134,12 @@ std::vector<ParameterSpec> linear_solve_option_specs() {
           "uses diag(M))"),
       ParameterSpec::choice("preconditioner", {"jacobi", "none"}, 0,
                             "the preconditioner of solver=jacobi (none: plain CG, selects it)"),
-      ParameterSpec::choice("solver", solver_names(), kSolverNames.size() - 1,
-                            "linear solver: Jacobi CG, IC(0) CG, CHOLMOD Cholesky each step, CG "
-                            "preconditioned by an earlier step's CHOLMOD factor; auto: ic below "
-                            "3 * 120^2 unknowns, cholmod from there"),
+      ParameterSpec::choice(
+          "solver", solver_names(), kSolverNames.size() - 1,
+          "linear solver: Jacobi CG, IC(0) CG, CHOLMOD Cholesky each step, CG "
+          "preconditioned by an earlier step's CHOLMOD factor, CG preconditioned by a "
+          "geometric multigrid V-cycle; auto: ic below 3 * 120^2 unknowns, "
+          "cholmod from there"),
       ParameterSpec::flag("fallback", true,
                           "redo a CG solve that reaches cg_max_iter with CHOLMOD (the pattern "
                           "is analyzed at setup)"),
@@ -162,7 +165,8 @@ LinearSolveOptions linear_solve_options(const Parameters& options) {
   // matrix_free=true and preconditioner=none are the CG's own options: they select it over
   // the default direct solver, and contradict a solver that factorizes the assembled matrix.
   if (o.matrix_free || !o.jacobi) {
-    if (o.solver == LinearSolver::ic || o.solver == LinearSolver::factor_pcg)
+    if (o.solver == LinearSolver::ic || o.solver == LinearSolver::factor_pcg ||
+        o.solver == LinearSolver::mg)
       throw InvalidParameter(fmt::format(
           "{} needs solver=jacobi (or the default): solver={} factorizes the assembled matrix",
           o.matrix_free ? "matrix_free=true" : "preconditioner=none", solver));
@@ -197,6 +201,7 @@ double linearized_implicit_bytes(const NetworkSize& size, LinearSolveOptions opt
   // K, D and A (value and row index each), their value maps and the copies of their indices.
   bytes += 3.0 * 12.0 * k + 2.0 * 4.0 * k + 2.0 * 8.0 * k;
   if (options.solver == LinearSolver::ic) bytes += 16.0 * (k / 2.0 + dofs);
+  if (options.solver == LinearSolver::mg) bytes += kMultigridEntryBytes * k;
   if (options.solver == LinearSolver::cholmod || options.solver == LinearSolver::factor_pcg ||
       options.fallback) {
     const double entries = kFactorFill * dofs * std::log2(std::max(2.0, size.particles));
@@ -239,6 +244,7 @@ void LinearizedImplicitEuler::init(const Problem& p, double t0, const Vec& y0) {
   if (options_.matrix_free && options_.jacobi) inverse_diagonal_ = (w.array() > 0.0).select(w, 1.0);
 
   m.split(y0, x_, v_);
+  rest_ = x_;
   // One Jacobian evaluation learns the patterns that step() refills.
   if (!options_.matrix_free) {
     m.force_jacobians(t0, x_, v_, &K_, damping_ ? &D_ : nullptr, kind_);
@@ -318,6 +324,7 @@ void LinearizedImplicitEuler::build_system_pattern() {
 
   // The factorizations' symbolic analysis, once for the pattern.
   if (options_.solver == LinearSolver::ic) incomplete_.analyze(A);
+  if (options_.solver == LinearSolver::mg) multigrid_.build(rest_, A, free_);
   if (options_.solver == LinearSolver::cholmod || options_.solver == LinearSolver::factor_pcg ||
       options_.fallback) {
     cholesky_.analyze(A);
@@ -483,9 +490,21 @@ StepStatus LinearizedImplicitEuler::solve_system(double h, StepStats& stats) {
         return StepStatus::linear_solve_failed;
       }
     }
+    if (solver == LinearSolver::mg) {
+      ++stats.factorizations;  // the coarsest level's
+      if (!multigrid_.setup(A_.matrix())) {
+        stats.message = fmt::format(
+            "{}: the system matrix is not positive definite (a diagonal block or the coarsest "
+            "multigrid level has no Cholesky factor); use definite=true or a smaller h",
+            info_.name);
+        return StepStatus::linear_solve_failed;
+      }
+    }
     auto apply_P = [&](CRef r, VRef z) {
       if (solver == LinearSolver::ic) {
         incomplete_.solve(r, z);
+      } else if (solver == LinearSolver::mg) {
+        multigrid_.apply(r, z);
       } else {
         cholesky_.solve(r, z);
       }

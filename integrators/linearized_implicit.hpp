@@ -44,6 +44,7 @@
 #include <vector>
 
 #include "odestudy/integrators/integrator.hpp"
+#include "odestudy/integrators/multigrid.hpp"
 #include "odestudy/integrators/sparse_cholesky.hpp"
 #include "odestudy/problems/network/parallel.hpp"
 #include "odestudy/problems/registry.hpp"
@@ -169,9 +170,12 @@ CgResult preconditioned_cg(const ApplyA& apply_A, CRef inverse_diagonal, CRef b,
 //               without trying the CG, for twice as many steps after each further cut (1, 2,
 //               4, ... up to kMaxDirectRun): then a step costs at most one refactorization
 //               plus the cut CG's share, where the old factor is a poor preconditioner.
+//   mg          CG preconditioned by one V-cycle of geometric multigrid on the rest
+//               configuration (multigrid.hpp), its Galerkin coarse operators refilled from this
+//               step's A;
 //   automatic   ic for systems of fewer than kAutoIcDofs unknowns, cholmod from there
 //               (chosen_solver below; the crossover measured by bench_solvers).
-enum class LinearSolver { jacobi, ic, cholmod, factor_pcg, automatic };
+enum class LinearSolver { jacobi, ic, cholmod, factor_pcg, mg, automatic };
 
 // solver=auto's crossover: IC(0) CG below this many unknowns, CHOLMOD from there. Measured
 // by bench_solvers (baraff-witkin, default cloth falling at h = 1/60, quiet run of
@@ -181,7 +185,7 @@ enum class LinearSolver { jacobi, ic, cholmod, factor_pcg, automatic };
 inline constexpr Eigen::Index kAutoIcDofs = 3 * 120 * 120;
 // The solver that `requested` runs on a system of `dofs` unknowns (automatic resolved).
 LinearSolver chosen_solver(LinearSolver requested, double dofs);
-// The option's name of a solver ("jacobi", "ic", "cholmod", "factor-pcg", "auto").
+// The option's name of a solver ("jacobi", "ic", "cholmod", "factor-pcg", "mg", "auto").
 const char* solver_name(LinearSolver solver);
 // factor-pcg: the longest run of steps that refactorize without trying the CG.
 inline constexpr long kMaxDirectRun = 64;
@@ -207,13 +211,19 @@ LinearSolveOptions linear_solve_options(const Parameters& options);
 
 // Estimated bytes of LinearizedImplicitEuler's storage on a spring network: vectors, K, D, A
 // and their maps, and the factor the options need (CHOLMOD's entries from kFactorFill below,
-// with its temporaries; IC(0): A's lower triangle).
+// with its temporaries; IC(0): A's lower triangle; mg: kMultigridEntryBytes below).
 double linearized_implicit_bytes(const NetworkSize& size, LinearSolveOptions options);
 // CHOLMOD's factor of A on a grid cloth holds about kFactorFill dofs log2(particles) entries
 // (nested-dissection fill of a 2D grid grows as N log N): its symbolic analysis gives 11.1,
 // 13.5, 14.7, 18.6 and 18.3 times dofs log2(particles) at n = 16, 32, 64, 128 and 256, so 20
 // bounds them (tests/test_linear_solvers.cpp checks it at n = 16 ... 64).
 inline constexpr double kFactorFill = 20.0;
+// mg's hierarchy (GeometricMultigrid::bytes: T = A P, the coarse operators, P and P^T, the
+// levels' vectors and block inverses, the coarsest factor) in bytes an entry of K: measured
+// 26 on the cloth (n = 24, 64: 4 weights at most in a row of P) and 44 to 45 on the soft body
+// (spacing 0.12, 0.08: 8 weights, a wider T); 48 bounds both within a factor 2
+// (tests/test_multigrid.cpp checks it).
+inline constexpr double kMultigridEntryBytes = 48.0;
 // factor-pcg's price of a refactorization in CG iterations (a solve with L and L^T, 2 flops
 // an entry each, and a product with A): CHOLMOD's supernodal factorization runs its flops
 // (dense BLAS-3 updates) faster than a solve runs its (memory-bound triangular sweeps), the
@@ -308,6 +318,8 @@ class LinearizedImplicitEuler final : public Integrator {
   CgWorkspace cg_;
   SparseCholesky cholesky_;
   IncompleteCholesky incomplete_;
+  GeometricMultigrid multigrid_;
+  Vec rest_;  // mg: the positions at init(), the multigrid's coordinates
   // factor_pcg: is cholesky_ a factorization of some earlier A, is a new one due, and the
   // cost since it was made (in CG iterations: its flops, then each step's iterations).
   bool factor_valid_ = false;

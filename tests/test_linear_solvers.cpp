@@ -23,7 +23,7 @@ namespace {
 
 constexpr double kEps = std::numeric_limits<double>::epsilon();
 constexpr double kFrame = 1.0 / 60.0;
-const std::vector<std::string> kSolvers = {"jacobi", "ic", "cholmod", "factor-pcg"};
+const std::vector<std::string> kSolvers = {"jacobi", "ic", "cholmod", "factor-pcg", "mg"};
 
 std::unique_ptr<Integrator> method(const std::string& name,
                                    const std::vector<std::string>& assignments) {
@@ -134,7 +134,8 @@ TEST(LinearSolvers, EachGivesTheDenseSolvesStep) {
       EXPECT_EQ(second.linear_solves, 1);
       EXPECT_EQ(second.solver_fallbacks, 0);
       EXPECT_EQ(second.linear_iterations > 0, !direct) << second.linear_iterations;
-      EXPECT_EQ(second.factorizations, solver == "ic" || direct ? 1 : 0);
+      // mg: its coarsest level's factorization.
+      EXPECT_EQ(second.factorizations, solver == "ic" || solver == "mg" || direct ? 1 : 0);
     }
   }
 }
@@ -152,9 +153,9 @@ TEST(LinearSolvers, CountersSayWhatEachSolverDid) {
     if (solver == "jacobi") {
       EXPECT_EQ(stats.factorizations, 0);
       EXPECT_GT(stats.linear_iterations, steps);
-    } else if (solver == "ic" || solver == "cholmod") {
+    } else if (solver == "ic" || solver == "cholmod" || solver == "mg") {
       EXPECT_EQ(stats.factorizations, steps);
-      EXPECT_EQ(stats.linear_iterations > 0, solver == "ic");
+      EXPECT_EQ(stats.linear_iterations > 0, solver != "cholmod");
     } else {
       // The factor is reused: fewer factorizations than steps, CG in between.
       EXPECT_GE(stats.factorizations, 1);

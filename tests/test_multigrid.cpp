@@ -1,0 +1,258 @@
+// The geometric multigrid of solver=mg (integrators/multigrid.hpp) on a cloth and a soft body:
+// the prolongations reproduce constants and linear functions of the rest coordinates, the
+// V-cycle is a symmetric positive definite operator, mg's step is the direct solve's within the
+// CG tolerance's bound, its CG iterations stay bounded as the cloth is refined, and a CG at its
+// cap falls back to CHOLMOD.
+#include <fmt/format.h>
+#include <gtest/gtest.h>
+
+#include <iostream>
+#include <random>
+
+#include "odestudy/integrators/linearized_implicit.hpp"
+#include "odestudy/integrators/multigrid.hpp"
+#include "odestudy/integrators/registry.hpp"
+#include "odestudy/problems/registry.hpp"
+
+namespace odestudy {
+namespace {
+
+constexpr double kEps = std::numeric_limits<double>::epsilon();
+constexpr double kFrame = 1.0 / 60.0;
+
+std::unique_ptr<Integrator> method(const std::vector<std::string>& assignments) {
+  const IntegratorEntry* e = find_integrator("baraff-witkin");
+  Parameters o(e->options);
+  for (const auto& a : assignments) {
+    auto [key, value] = split_assignment(a);
+    o.set(key, value);
+  }
+  return e->make(o);
+}
+
+StepStats fall(const Problem& p, const std::vector<std::string>& options, long steps, Vec& y) {
+  auto m = method(options);
+  m->init(p, 0.0, y);
+  StepStats stats;
+  for (long k = 0; k < steps; ++k) {
+    const StepStatus status = m->step(p, static_cast<double>(k) * kFrame, kFrame, y, stats);
+    EXPECT_EQ(status, StepStatus::ok) << stats.message;
+    if (status != StepStatus::ok) break;
+  }
+  return stats;
+}
+
+// Baraff-Witkin's A dv = b at state y (h = 1/60), as the integrator builds it.
+struct System {
+  ImplicitSystemMatrix A;
+  Vec x, v, b, free;
+  double min_mass = 0.0;  // A >= M on the free DOFs: its smallest eigenvalue is at least this
+};
+
+System system_at(const Problem& p, const Vec& y) {
+  const MechanicalSystem& m = *p.mechanical();
+  const Eigen::Index n = m.dofs();
+  System s;
+  s.x.resize(n);
+  s.v.resize(n);
+  m.split(y, s.x, s.v);
+  Vec f(n);
+  m.force(0.0, s.x, s.v, f);
+  SpMat K, D;
+  m.force_jacobians(0.0, s.x, s.v, &K, &D, Stiffness::spring_definite);
+  K.makeCompressed();
+  D.makeCompressed();
+  s.A.build(K, &D, m.inverse_mass());
+  s.A.fill(kFrame, K, &D);
+  const Vec& w = m.inverse_mass();
+  s.free = (w.array() > 0.0).cast<double>().matrix();
+  s.b = kFrame * s.free.cwiseProduct(f + kFrame * (K * s.v));
+  s.min_mass = 1.0;  // the fixed DOFs' identity rows
+  for (Eigen::Index i = 0; i < n; ++i)
+    if (w[i] > 0.0) s.min_mass = std::min(s.min_mass, 1.0 / w[i]);
+  return s;
+}
+
+struct Case {
+  std::string name;
+  std::unique_ptr<Problem> p;
+};
+
+// A cloth of 3 * 24^2 unknowns and the default soft body refined to a few thousand: both above
+// the coarsest level's size, so that the hierarchy has coarse levels.
+std::vector<Case> cases() {
+  std::vector<Case> c;
+  c.push_back({"cloth n=24", make_problem("cloth", {"n=24"})});
+  c.push_back({"softbody spacing=0.12", make_problem("softbody", {"spacing=0.12"})});
+  return c;
+}
+
+TEST(Multigrid, ProlongationsReproduceConstantsAndLinearFunctions) {
+  for (const Case& c : cases()) {
+    SCOPED_TRACE(c.name);
+    const Vec y = c.p->initial_state();
+    const System s = system_at(*c.p, y);
+    GeometricMultigrid mg;
+    mg.build(s.x, s.A.matrix(), s.free);
+    ASSERT_GE(mg.levels(), 2) << "fine DOFs " << mg.dofs(0);
+    const double extent = (s.x.maxCoeff() - s.x.minCoeff());
+    for (int l = 0; l + 1 < mg.levels(); ++l) {
+      const SpMat P = mg.prolongation(l);
+      const Vec& fine_x = mg.positions(l);
+      const Vec& coarse_x = mg.positions(l + 1);
+      const Vec free = l == 0 ? s.free : Vec::Ones(mg.dofs(l));
+      // f(X) = a . X + 1 in each component (a different a per component), and the constant 1.
+      const Eigen::Matrix3d a{{0.3, -1.1, 0.7}, {2.0, 0.5, -0.4}, {-0.2, 0.9, 1.3}};
+      auto linear = [&](const Vec& x, bool constant) {
+        Vec out(x.size());
+        for (Eigen::Index node = 0; node < x.size() / 3; ++node)
+          for (int k = 0; k < 3; ++k)
+            out[3 * node + k] = 1.0 + (constant ? 0.0 : a.row(k).dot(x.segment<3>(3 * node)));
+        return out;
+      };
+      for (const bool constant : {true, false}) {
+        const Vec fine = P * linear(coarse_x, constant);
+        const Vec expected = free.cwiseProduct(linear(fine_x, constant));
+        // Round-off of a sum of at most 8 weighted terms of size up to |a| extent + 1 (the
+        // positions within 1e-9 of a lattice spacing snapped to it add 1e-9 of one).
+        const double scale = 1.0 + a.norm() * extent;
+        const double bound = 64.0 * kEps * scale + (constant ? 0.0 : 1e-9 * a.norm() * extent);
+        EXPECT_LE((fine - expected).lpNorm<Eigen::Infinity>(), bound)
+            << "level " << l << (constant ? " constants" : " linear");
+      }
+    }
+  }
+}
+
+TEST(Multigrid, VCycleIsSymmetricPositiveDefinite) {
+  for (const Case& c : cases()) {
+    SCOPED_TRACE(c.name);
+    Vec y = c.p->initial_state();
+    fall(*c.p, {"solver=cholmod"}, 10, y);  // stretched and moving: A far from M
+    const System s = system_at(*c.p, y);
+    GeometricMultigrid mg;
+    mg.build(s.x, s.A.matrix(), s.free);
+    ASSERT_GE(mg.levels(), 2);
+    ASSERT_TRUE(mg.setup(s.A.matrix()));
+    std::mt19937 rng(7);
+    std::normal_distribution<double> normal;
+    const Eigen::Index n = mg.dofs(0);
+    auto random = [&] {
+      Vec u(n);
+      for (Eigen::Index i = 0; i < n; ++i) u[i] = normal(rng);
+      return s.free.cwiseProduct(u);
+    };
+    Vec Bu(n), Bv(n);
+    for (int trial = 0; trial < 10; ++trial) {
+      const Vec u = random(), v = random();
+      mg.apply(u, Bu);
+      mg.apply(v, Bv);
+      // B is symmetric in exact arithmetic; computed, u.Bv and v.Bu differ by round-off, each
+      // entry of B v a result of some thousand operations (the sweeps, the restrictions and
+      // the coarse solve): bounded by 1e4 eps |u| |Bv|.
+      const double asymmetry = std::abs(u.dot(Bv) - v.dot(Bu));
+      EXPECT_LE(asymmetry, 1e4 * kEps * (u.norm() * Bv.norm() + v.norm() * Bu.norm()));
+      EXPECT_GT(u.dot(Bu), 0.0);
+      EXPECT_GT(v.dot(Bv), 0.0);
+    }
+  }
+}
+
+// From a fallen state, one step of mg and one of cholmod: the CG stops at |r| <= tol |b|, so
+// |dv - dv*| <= tol |b| / lambda_min(A), and lambda_min(A) >= the smallest mass (A = M - h D -
+// h^2 K with -D, -K positive semi-definite); the direct solve's own error is cond(A) n eps |dv|,
+// cond(A) <= |A|_1 / lambda_min.
+TEST(Multigrid, StepIsTheDirectSolveWithinTheCgBound) {
+  for (const Case& c : cases()) {
+    SCOPED_TRACE(c.name);
+    Vec y0 = c.p->initial_state();
+    fall(*c.p, {"solver=cholmod"}, 10, y0);
+    const System s = system_at(*c.p, y0);
+    const double tol = 1e-8;
+    Vec direct = y0, iterative = y0;
+    auto chol = method({"solver=cholmod"});
+    auto mg = method({"solver=mg", fmt::format("cg_tol={}", tol)});
+    chol->init(*c.p, 0.0, direct);
+    mg->init(*c.p, 0.0, iterative);
+    StepStats a, b;
+    ASSERT_EQ(chol->step(*c.p, 0.0, kFrame, direct, a), StepStatus::ok) << a.message;
+    ASSERT_EQ(mg->step(*c.p, 0.0, kFrame, iterative, b), StepStatus::ok) << b.message;
+    EXPECT_GT(b.linear_iterations, 0);
+    EXPECT_EQ(b.solver_fallbacks, 0);
+    const SpMat& A = s.A.matrix();
+    double norm1 = 0.0;
+    for (Eigen::Index col = 0; col < A.cols(); ++col)
+      norm1 = std::max(norm1, A.col(col).cwiseAbs().sum());
+    const Eigen::Index n = A.rows();
+    const Vec dv = direct.tail(n) - y0.tail(n);
+    const double bound = tol * s.b.norm() / s.min_mass +
+                         norm1 / s.min_mass * static_cast<double>(n) * kEps * dv.norm();
+    // y = [x; v]: the error in v is that in dv, in x h times it.
+    EXPECT_LE((iterative - direct).norm(), (1.0 + kFrame) * bound);
+  }
+}
+
+// Multigrid promises convergence independent of the mesh size: the CG iterations a step of
+// the fall at h = 1/60 stay bounded as the cloth is refined.
+TEST(Multigrid, IterationsStayBoundedAsTheClothIsRefined) {
+  std::vector<double> per_step;
+  const long steps = 20;
+  for (const int n : {24, 48, 96}) {
+    auto p = make_problem("cloth", {fmt::format("n={}", n)});
+    Vec y = p->initial_state();
+    const StepStats stats = fall(*p, {"solver=mg"}, steps, y);
+    EXPECT_EQ(stats.solver_fallbacks, 0);
+    per_step.push_back(static_cast<double>(stats.linear_iterations) / steps);
+    std::cout << "n = " << n << ": " << per_step.back() << " CG iterations a step\n";
+  }
+  EXPECT_LE(per_step.back(), 2.0 * per_step.front());
+}
+
+TEST(Multigrid, CgAtItsCapFallsBackToTheFactorization) {
+  auto p = make_problem("cloth", {"n=24"});
+  const long steps = 5;
+  Vec y0 = p->initial_state();
+  fall(*p, {"solver=cholmod"}, 5, y0);
+  Vec direct_y = y0;
+  fall(*p, {"solver=cholmod"}, steps, direct_y);
+  Vec y = y0;
+  const StepStats stats = fall(*p, {"solver=mg", "cg_max_iter=1"}, steps, y);
+  EXPECT_EQ(stats.solver_fallbacks, steps);
+  EXPECT_EQ(stats.linear_iterations, steps);
+  EXPECT_EQ(stats.factorizations, 2 * steps);  // the coarsest level's and the fallback's
+  EXPECT_EQ(y, direct_y) << "the fallback is the direct solve";
+}
+
+// linearized_implicit_bytes' share for mg (the estimate with solver=mg less that with the
+// jacobi CG, which stores nothing of its own) bounds the hierarchy's measured bytes, by less
+// than a factor 2, on cloths and a soft body.
+TEST(Multigrid, MemoryEstimateBoundsTheHierarchy) {
+  std::vector<Case> all = cases();
+  all.push_back({"cloth n=64", make_problem("cloth", {"n=64"})});
+  all.push_back({"softbody spacing=0.08", make_problem("softbody", {"spacing=0.08"})});
+  for (const Case& c : all) {
+    SCOPED_TRACE(c.name);
+    const System s = system_at(*c.p, c.p->initial_state());
+    GeometricMultigrid mg;
+    mg.build(s.x, s.A.matrix(), s.free);
+    // The network's size from its K (a 3x3 block per particle and two per spring), as the
+    // problem's registry entry gives it from the parameters.
+    NetworkSize size;
+    size.particles = static_cast<double>(s.A.matrix().rows()) / 3.0;
+    size.springs = (static_cast<double>(s.A.matrix().nonZeros()) / 9.0 - size.particles) / 2.0;
+    LinearSolveOptions options;
+    options.solver = LinearSolver::mg;
+    const double with_mg = linearized_implicit_bytes(size, options);
+    options.solver = LinearSolver::jacobi;
+    const double estimate = with_mg - linearized_implicit_bytes(size, options);
+    std::cout << c.name << ": particles " << size.particles << ", K entries "
+              << size.jacobian_entries() << ", A entries " << s.A.matrix().nonZeros() << ", levels "
+              << mg.levels() << ", hierarchy " << mg.bytes() << " B, estimate " << estimate
+              << " B\n";
+    EXPECT_GE(estimate, mg.bytes());
+    EXPECT_LT(estimate, 2.0 * mg.bytes());
+  }
+}
+
+}  // namespace
+}  // namespace odestudy
