@@ -5,7 +5,7 @@
 // factor-pcg's cycle of refactorizations is in every measurement. Solvers: jacobi (today's CG),
 // ic (IC(0) CG), cholmod (the refactor-every-step baseline), factor-pcg (CG preconditioned by
 // an earlier step's factor), mg (CG preconditioned by a geometric multigrid V-cycle), auto
-// (the default: ic or cholmod by size, kAutoIcDofs).
+// (the default: ic or mg by size, kAutoIcDofs).
 //
 // Counters: ms a step, steps and simulated seconds per wall second, CG iterations,
 // factorizations and fallbacks a step, and the bytes a particle of the solver's storage

@@ -138,8 +138,7 @@ std::vector<ParameterSpec> linear_solve_option_specs() {
           "solver", solver_names(), kSolverNames.size() - 1,
           "linear solver: Jacobi CG, IC(0) CG, CHOLMOD Cholesky each step, CG "
           "preconditioned by an earlier step's CHOLMOD factor, CG preconditioned by a "
-          "geometric multigrid V-cycle; auto: ic below 3 * 120^2 unknowns, "
-          "cholmod from there"),
+          "geometric multigrid V-cycle; auto: ic below 3 * 32^2 unknowns, mg from there"),
       ParameterSpec::flag("fallback", true,
                           "redo a CG solve that reaches cg_max_iter with CHOLMOD (the pattern "
                           "is analyzed at setup)"),
@@ -182,7 +181,7 @@ double factorization_iterations(double flops, double factor_entries, double a_en
 
 LinearSolver chosen_solver(LinearSolver requested, double dofs) {
   if (requested != LinearSolver::automatic) return requested;
-  return dofs < static_cast<double>(kAutoIcDofs) ? LinearSolver::ic : LinearSolver::cholmod;
+  return dofs < static_cast<double>(kAutoIcDofs) ? LinearSolver::ic : LinearSolver::mg;
 }
 
 const char* solver_name(LinearSolver solver) {

@@ -173,16 +173,17 @@ CgResult preconditioned_cg(const ApplyA& apply_A, CRef inverse_diagonal, CRef b,
 //   mg          CG preconditioned by one V-cycle of geometric multigrid on the rest
 //               configuration (multigrid.hpp), its Galerkin coarse operators refilled from this
 //               step's A;
-//   automatic   ic for systems of fewer than kAutoIcDofs unknowns, cholmod from there
+//   automatic   ic for systems of fewer than kAutoIcDofs unknowns, mg from there
 //               (chosen_solver below; the crossover measured by bench_solvers).
 enum class LinearSolver { jacobi, ic, cholmod, factor_pcg, mg, automatic };
 
-// solver=auto's crossover: IC(0) CG below this many unknowns, CHOLMOD from there. Measured
-// by bench_solvers (baraff-witkin, default cloth falling at h = 1/60, quiet run of
-// reports/performance.md): ic's time a step over cholmod's was 0.49, 0.67, 1.02 at n = 32,
-// 64, 128 (3 n^2 unknowns), a ratio whose logarithm, interpolated linearly in log n, crosses 0
-// at n = 124; so IC(0) below n = 120, 3 * 120^2 unknowns.
-inline constexpr Eigen::Index kAutoIcDofs = 3 * 120 * 120;
+// solver=auto's crossover: IC(0) CG below this many unknowns, multigrid CG from there.
+// Measured by bench_solvers side by side (baraff-witkin, default cloth falling at h = 1/60;
+// README, "Linear solvers"): mg was faster than ic and cholmod at every size it ran, n = 32
+// (the smallest, 3 * 32^2 unknowns) to 256; below n = 32 it was not measured there, and ic
+// stays (the quiet runs of reports/performance.md had it at half cholmod's time at n = 32).
+// Before mg existed, the crossover was ic to cholmod at 3 * 120^2.
+inline constexpr Eigen::Index kAutoIcDofs = 3 * 32 * 32;
 // The solver that `requested` runs on a system of `dofs` unknowns (automatic resolved).
 LinearSolver chosen_solver(LinearSolver requested, double dofs);
 // The option's name of a solver ("jacobi", "ic", "cholmod", "factor-pcg", "mg", "auto").

@@ -431,6 +431,16 @@ void GeometricMultigrid::presmooth(Level& level) const {
   }
 }
 
+void GeometricMultigrid::multiply(const Rows& m, CRef x, VRef out, bool add) {
+  for (Eigen::Index i = 0; i < out.size(); ++i) {
+    double sum = 0.0;
+    for (int e = m.start[static_cast<std::size_t>(i)]; e < m.start[static_cast<std::size_t>(i) + 1];
+         ++e)
+      sum += m.val[static_cast<std::size_t>(e)] * x[m.col[static_cast<std::size_t>(e)]];
+    out[i] = add ? out[i] + sum : sum;
+  }
+}
+
 void GeometricMultigrid::cycle(std::size_t l) {
   Level& level = levels_[l];
   if (l + 1 == levels_.size()) {
@@ -439,23 +449,9 @@ void GeometricMultigrid::cycle(std::size_t l) {
   }
   presmooth(level);
   Level& next = levels_[l + 1];
-  for (Eigen::Index I = 0; I < next.n; ++I) {
-    double sum = 0.0;
-    for (int e = level.Pt.start[static_cast<std::size_t>(I)];
-         e < level.Pt.start[static_cast<std::size_t>(I) + 1]; ++e)
-      sum += level.Pt.val[static_cast<std::size_t>(e)] *
-             level.r[level.Pt.col[static_cast<std::size_t>(e)]];
-    next.b[I] = sum;
-  }
+  multiply(level.Pt, level.r, next.b, false);  // restrict the residual
   cycle(l + 1);
-  for (Eigen::Index i = 0; i < level.n; ++i) {
-    double sum = 0.0;
-    for (int e = level.P.start[static_cast<std::size_t>(i)];
-         e < level.P.start[static_cast<std::size_t>(i) + 1]; ++e)
-      sum += level.P.val[static_cast<std::size_t>(e)] *
-             next.z[level.P.col[static_cast<std::size_t>(e)]];
-    level.z[i] += sum;
-  }
+  multiply(level.P, next.z, level.z, true);  // add the prolonged correction
   for (int s = 0; s < sweeps_; ++s) smooth(level, false, false);
 }
 

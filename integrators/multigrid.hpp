@@ -106,6 +106,8 @@ class GeometricMultigrid {
   void smooth(Level& level, bool forward, bool from_zero) const;
   // The presmoothing sweeps from z = 0 into level.z and their residual into level.r.
   void presmooth(Level& level) const;
+  // out = m x, or out += m x.
+  static void multiply(const Rows& m, CRef x, VRef out, bool add);
   void cycle(std::size_t l);
 
   std::vector<Level> levels_;

@@ -354,7 +354,7 @@ def implicit_steps(doc, md, plt, figures, target):
         ns = ok_sizes(runs[key])
         target(f"h = 1/60, {key[0]} / {key[1]}: cost exponent in particles, n = {ns[0]} .. "
                f"{ns[-1]}", p, lambda v: v <= 1.2, "<= 1.2" if ns[-1] == 256 else "reported")
-    # The default solver is `auto` (ic or cholmod by size); runs made before it existed: cholmod.
+    # The default solver is `auto` (ic or mg by size); runs made before it existed: cholmod.
     default = "auto" if ("baraff-witkin", "auto") in runs else "cholmod"
     for n, goal in ((32, 60), (64, 30)):
         e = runs.get(("baraff-witkin", default), {}).get(n)
@@ -713,7 +713,8 @@ def main():
               "the kernels against their plain references in [bench/README.md](../bench/README.md"
               "#kernels-against-plain-references) (structure of arrays in mesh order, no "
               "colouring, per-particle gathers, and the variants measured before); the linear "
-              "solvers at h = 1/60 (IC(0), CHOLMOD, a factor reused as preconditioner, Jacobi) "
+              "solvers at h = 1/60 (IC(0), CHOLMOD, a factor reused as preconditioner, Jacobi, "
+              "geometric multigrid) "
               "in the README's [Linear solvers](../README.md#linear-solvers-of-implicit-euler-cg-"
               "and-baraff-witkin) and the Newton methods' velocity-block solve in its [Newton "
               "systems](../README.md#newton-systems-of-implicit-euler-and-implicit-midpoint) "

@@ -13,6 +13,7 @@
 #include <random>
 
 #include "cli_run.hpp"
+#include "linearized_runs.hpp"
 #include "odestudy/integrators/linearized_implicit.hpp"
 #include "odestudy/integrators/registry.hpp"
 #include "odestudy/integrators/sparse_cholesky.hpp"
@@ -22,33 +23,7 @@ namespace odestudy {
 namespace {
 
 constexpr double kEps = std::numeric_limits<double>::epsilon();
-constexpr double kFrame = 1.0 / 60.0;
 const std::vector<std::string> kSolvers = {"jacobi", "ic", "cholmod", "factor-pcg", "mg"};
-
-std::unique_ptr<Integrator> method(const std::string& name,
-                                   const std::vector<std::string>& assignments) {
-  const IntegratorEntry* e = find_integrator(name);
-  Parameters o(e->options);
-  for (const auto& a : assignments) {
-    auto [key, value] = split_assignment(a);
-    o.set(key, value);
-  }
-  return e->make(o);
-}
-
-// `steps` frames of baraff-witkin with the given options from y (advanced in place); the summed
-// counters. Every step must succeed.
-StepStats fall(const Problem& p, const std::vector<std::string>& options, long steps, Vec& y) {
-  auto m = method("baraff-witkin", options);
-  m->init(p, 0.0, y);
-  StepStats stats;
-  for (long k = 0; k < steps; ++k) {
-    const StepStatus status = m->step(p, static_cast<double>(k) * kFrame, kFrame, y, stats);
-    EXPECT_EQ(status, StepStatus::ok) << stats.message;
-    if (status != StepStatus::ok) break;
-  }
-  return stats;
-}
 
 // The step of the linearized implicit method by a dense Cholesky solve of A dv = b, with A's
 // condition number (for the error bound of an iterative solve).
@@ -166,22 +141,24 @@ TEST(LinearSolvers, CountersSayWhatEachSolverDid) {
 }
 
 // A CG capped below what it needs: every step falls back to CHOLMOD, is counted, and the run
-// is the direct solver's; without the fallback the first step fails.
+// is the direct solver's; without the fallback the first step fails. n = 24: above mg's
+// coarsest size, so that its CG needs more than one iteration.
 TEST(LinearSolvers, CgAtItsCapFallsBackToTheFactorization) {
-  auto p = make_problem("cloth", {"n=12"});
+  auto p = make_problem("cloth", {"n=24"});
   const long steps = 20;
   // From a fallen, moving state (the first step from rest is easy: b is gravity alone).
   Vec y0 = p->initial_state();
   fall(*p, {"solver=cholmod"}, 5, y0);
   Vec direct_y = y0;
   fall(*p, {"solver=cholmod"}, steps, direct_y);
-  for (const std::string solver : {"jacobi", "ic"}) {
+  for (const std::string solver : {"jacobi", "ic", "mg"}) {
     SCOPED_TRACE(solver);
     Vec y = y0;
     const StepStats stats = fall(*p, {"solver=" + solver, "cg_max_iter=2"}, steps, y);
     EXPECT_EQ(stats.solver_fallbacks, steps);
     EXPECT_EQ(stats.linear_iterations, 2 * steps);
-    EXPECT_EQ(stats.factorizations, (solver == "ic" ? 2 : 1) * steps);
+    // ic's and mg's own (mg: the coarsest level's) and the fallback's.
+    EXPECT_EQ(stats.factorizations, (solver == "jacobi" ? 1 : 2) * steps);
     EXPECT_EQ(y, direct_y) << "the fallback is the direct solve";
 
     auto strict = method("baraff-witkin", {"solver=" + solver, "cg_max_iter=2", "fallback=false"});
@@ -218,13 +195,13 @@ ImplicitSystemMatrix system_pattern(const Problem& p) {
   return A;
 }
 
-// solver=auto, the default: IC(0) CG below kAutoIcDofs unknowns, CHOLMOD from there.
+// solver=auto, the default: IC(0) CG below kAutoIcDofs unknowns, multigrid CG from there.
 TEST(LinearSolvers, AutoPicksBySize) {
   const double crossover = static_cast<double>(kAutoIcDofs);
   EXPECT_EQ(chosen_solver(LinearSolver::automatic, crossover - 1.0), LinearSolver::ic);
-  EXPECT_EQ(chosen_solver(LinearSolver::automatic, crossover), LinearSolver::cholmod);
-  for (LinearSolver s :
-       {LinearSolver::jacobi, LinearSolver::ic, LinearSolver::cholmod, LinearSolver::factor_pcg}) {
+  EXPECT_EQ(chosen_solver(LinearSolver::automatic, crossover), LinearSolver::mg);
+  for (LinearSolver s : {LinearSolver::jacobi, LinearSolver::ic, LinearSolver::cholmod,
+                         LinearSolver::factor_pcg, LinearSolver::mg}) {
     EXPECT_EQ(chosen_solver(s, 1.0), s);
     EXPECT_EQ(chosen_solver(s, 1e9), s);
   }
@@ -252,7 +229,7 @@ void expect_auto_runs(int n, const std::string& chosen, long steps) {
   EXPECT_EQ(y_auto, y_chosen);
   EXPECT_EQ(auto_stats.linear_iterations, chosen_stats.linear_iterations);
   EXPECT_EQ(auto_stats.factorizations, chosen_stats.factorizations);
-  EXPECT_EQ(auto_stats.linear_iterations > 0, chosen == "ic");
+  EXPECT_GT(auto_stats.linear_iterations, 0);  // both are CGs
   const NetworkSize size = find_problem("cloth")->size(p->parameters());
   const IntegratorEntry& entry = *find_integrator("baraff-witkin");
   Parameters o(entry.options);
@@ -264,9 +241,9 @@ void expect_auto_runs(int n, const std::string& chosen, long steps) {
 TEST(LinearSolvers, AutoRunsIcBelowTheCrossover) {
   expect_auto_runs(16, "ic", 20);
 }
-// n = 120: 3 * 120^2 = kAutoIcDofs unknowns, the first cloth that takes CHOLMOD.
-TEST(LinearSolvers, AutoRunsCholmodFromTheCrossoverSlow) {
-  expect_auto_runs(120, "cholmod", 1);
+// n = 32: 3 * 32^2 = kAutoIcDofs unknowns, the first cloth that takes the multigrid CG.
+TEST(LinearSolvers, AutoRunsMgFromTheCrossover) {
+  expect_auto_runs(32, "mg", 5);
 }
 
 // factor-pcg cuts a CG at the factorization's cost (factorization_iterations) and solves that

@@ -1,14 +1,15 @@
 // The geometric multigrid of solver=mg (integrators/multigrid.hpp) on a cloth and a soft body:
 // the prolongations reproduce constants and linear functions of the rest coordinates, the
 // V-cycle is a symmetric positive definite operator, mg's step is the direct solve's within the
-// CG tolerance's bound, its CG iterations stay bounded as the cloth is refined, and a CG at its
-// cap falls back to CHOLMOD.
+// CG tolerance's bound, its CG iterations stay bounded as the cloth is refined, and the memory
+// estimate bounds the hierarchy (the fallback at the CG's cap: test_linear_solvers.cpp).
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <iostream>
 #include <random>
 
+#include "linearized_runs.hpp"
 #include "odestudy/integrators/linearized_implicit.hpp"
 #include "odestudy/integrators/multigrid.hpp"
 #include "odestudy/integrators/registry.hpp"
@@ -18,29 +19,6 @@ namespace odestudy {
 namespace {
 
 constexpr double kEps = std::numeric_limits<double>::epsilon();
-constexpr double kFrame = 1.0 / 60.0;
-
-std::unique_ptr<Integrator> method(const std::vector<std::string>& assignments) {
-  const IntegratorEntry* e = find_integrator("baraff-witkin");
-  Parameters o(e->options);
-  for (const auto& a : assignments) {
-    auto [key, value] = split_assignment(a);
-    o.set(key, value);
-  }
-  return e->make(o);
-}
-
-StepStats fall(const Problem& p, const std::vector<std::string>& options, long steps, Vec& y) {
-  auto m = method(options);
-  m->init(p, 0.0, y);
-  StepStats stats;
-  for (long k = 0; k < steps; ++k) {
-    const StepStatus status = m->step(p, static_cast<double>(k) * kFrame, kFrame, y, stats);
-    EXPECT_EQ(status, StepStatus::ok) << stats.message;
-    if (status != StepStatus::ok) break;
-  }
-  return stats;
-}
 
 // Baraff-Witkin's A dv = b at state y (h = 1/60), as the integrator builds it.
 struct System {
@@ -137,14 +115,14 @@ TEST(Multigrid, VCycleIsSymmetricPositiveDefinite) {
     std::mt19937 rng(7);
     std::normal_distribution<double> normal;
     const Eigen::Index n = mg.dofs(0);
-    auto random = [&] {
-      Vec u(n);
-      for (Eigen::Index i = 0; i < n; ++i) u[i] = normal(rng);
-      return s.free.cwiseProduct(u);
+    // Random vectors on the free DOFs (B is zero on the fixed ones).
+    auto random = [&](Vec& u) {
+      for (Eigen::Index i = 0; i < n; ++i) u[i] = s.free[i] * normal(rng);
     };
-    Vec Bu(n), Bv(n);
+    Vec u(n), v(n), Bu(n), Bv(n);
     for (int trial = 0; trial < 10; ++trial) {
-      const Vec u = random(), v = random();
+      random(u);
+      random(v);
       mg.apply(u, Bu);
       mg.apply(v, Bv);
       // B is symmetric in exact arithmetic; computed, u.Bv and v.Bu differ by round-off, each
@@ -170,8 +148,8 @@ TEST(Multigrid, StepIsTheDirectSolveWithinTheCgBound) {
     const System s = system_at(*c.p, y0);
     const double tol = 1e-8;
     Vec direct = y0, iterative = y0;
-    auto chol = method({"solver=cholmod"});
-    auto mg = method({"solver=mg", fmt::format("cg_tol={}", tol)});
+    auto chol = method("baraff-witkin", {"solver=cholmod"});
+    auto mg = method("baraff-witkin", {"solver=mg", fmt::format("cg_tol={}", tol)});
     chol->init(*c.p, 0.0, direct);
     mg->init(*c.p, 0.0, iterative);
     StepStats a, b;
@@ -206,21 +184,6 @@ TEST(Multigrid, IterationsStayBoundedAsTheClothIsRefined) {
     std::cout << "n = " << n << ": " << per_step.back() << " CG iterations a step\n";
   }
   EXPECT_LE(per_step.back(), 2.0 * per_step.front());
-}
-
-TEST(Multigrid, CgAtItsCapFallsBackToTheFactorization) {
-  auto p = make_problem("cloth", {"n=24"});
-  const long steps = 5;
-  Vec y0 = p->initial_state();
-  fall(*p, {"solver=cholmod"}, 5, y0);
-  Vec direct_y = y0;
-  fall(*p, {"solver=cholmod"}, steps, direct_y);
-  Vec y = y0;
-  const StepStats stats = fall(*p, {"solver=mg", "cg_max_iter=1"}, steps, y);
-  EXPECT_EQ(stats.solver_fallbacks, steps);
-  EXPECT_EQ(stats.linear_iterations, steps);
-  EXPECT_EQ(stats.factorizations, 2 * steps);  // the coarsest level's and the fallback's
-  EXPECT_EQ(y, direct_y) << "the fallback is the direct solve";
 }
 
 // linearized_implicit_bytes' share for mg (the estimate with solver=mg less that with the
