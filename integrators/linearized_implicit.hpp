@@ -19,10 +19,11 @@
 // applied to the matrix once per step instead of to every CG vector).
 //
 // The linear solver is an option (LinearSolver below): CG preconditioned by Jacobi, by IC(0)
-// of this step's A, or by the CHOLMOD factor of an earlier step's A, or CHOLMOD's direct
-// solve each step (sparse_cholesky.hpp); the pattern's symbolic analysis is done once in
-// init(). A CG that reaches its cap is redone by the direct solve (counted as a fallback);
-// the step fails only when that fails too (A not positive definite).
+// of this step's A, by the CHOLMOD factor of an earlier step's A or by a geometric multigrid
+// V-cycle (multigrid.hpp), or CHOLMOD's direct solve each step (sparse_cholesky.hpp); the
+// pattern's symbolic analysis is done once in init(). A CG that reaches its cap is redone by
+// the direct solve (counted as a fallback); the step fails only when that fails too (A not
+// positive definite).
 //
 // The CG is preconditioned CG as in Eigen's conjugate_gradient (the same recurrences and
 // stopping rule |r| < cg_tol |b|, Jacobi preconditioner), written out here for two reasons:
