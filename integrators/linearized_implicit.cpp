@@ -179,8 +179,9 @@ double factorization_iterations(double flops, double factor_entries, double a_en
   return flops / (rate_ratio * (4.0 * factor_entries + 2.0 * a_entries));
 }
 
-LinearSolver chosen_solver(LinearSolver requested, double dofs) {
+LinearSolver chosen_solver(LinearSolver requested, double dofs, int dimensions) {
   if (requested != LinearSolver::automatic) return requested;
+  if (dimensions > 2) return LinearSolver::ic;
   return dofs < static_cast<double>(kAutoIcDofs) ? LinearSolver::ic : LinearSolver::mg;
 }
 
@@ -192,7 +193,7 @@ const char* solver_name(LinearSolver solver) {
 
 double linearized_implicit_bytes(const NetworkSize& size, LinearSolveOptions options) {
   const double dofs = size.dofs();
-  options.solver = chosen_solver(options.solver, dofs);
+  options.solver = chosen_solver(options.solver, dofs, size.dimensions);
   const double k = size.jacobian_entries();
   // x, v, f, Kv, b, dv, the matrix-free scratch, mass, free, the diagonal and CG's four.
   double bytes = 17.0 * 8.0 * dofs;
@@ -231,7 +232,6 @@ void LinearizedImplicitEuler::init(const Problem& p, double t0, const Vec& y0) {
   system_ = p.mechanical();
   const MechanicalSystem& m = *system_;
   const Eigen::Index n = m.dofs();
-  options_.solver = chosen_solver(requested_solver_, static_cast<double>(n));
   damping_ = implicit_damping_ && m.velocity_dependent();
   for (Vec* v : {&x_, &v_, &f_, &kv_, &b_, &dv_, &q_, &kq_, &dq_}) v->resize(n);
   cg_.resize(n);
@@ -244,6 +244,8 @@ void LinearizedImplicitEuler::init(const Problem& p, double t0, const Vec& y0) {
 
   m.split(y0, x_, v_);
   rest_ = x_;
+  options_.solver =
+      chosen_solver(requested_solver_, static_cast<double>(n), spanned_dimensions(x_));
   // One Jacobian evaluation learns the patterns that step() refills.
   if (!options_.matrix_free) {
     m.force_jacobians(t0, x_, v_, &K_, damping_ ? &D_ : nullptr, kind_);

@@ -174,8 +174,10 @@ CgResult preconditioned_cg(const ApplyA& apply_A, CRef inverse_diagonal, CRef b,
 //   mg          CG preconditioned by one V-cycle of geometric multigrid on the rest
 //               configuration (multigrid.hpp), its Galerkin coarse operators refilled from this
 //               step's A;
-//   automatic   ic for systems of fewer than kAutoIcDofs unknowns, mg from there
-//               (chosen_solver below; the crossover measured by bench_solvers).
+//   automatic   on a network whose rest positions span a plane (the cloth): ic for systems of
+//               fewer than kAutoIcDofs unknowns, mg from there (the crossover measured by
+//               bench_solvers); on a network spanning three directions (a soft body): ic
+//               (chosen_solver below).
 enum class LinearSolver { jacobi, ic, cholmod, factor_pcg, mg, automatic };
 
 // solver=auto's crossover: IC(0) CG below this many unknowns, multigrid CG from there.
@@ -184,9 +186,14 @@ enum class LinearSolver { jacobi, ic, cholmod, factor_pcg, mg, automatic };
 // (the smallest, 3 * 32^2 unknowns) to 256; below n = 32 it was not measured there, and ic
 // stays (the quiet runs of reports/performance.md had it at half cholmod's time at n = 32).
 // Before mg existed, the crossover was ic to cholmod at 3 * 120^2.
+// On a soft body (a network spanning three directions) mg was measured slower than ic (60
+// steps of the default soft body at spacing 0.08, 17445 unknowns: ic 9.4 s, mg 14.4 s, cholmod
+// 56.8 s; README, "Linear solvers"), so auto keeps ic there at any size.
 inline constexpr Eigen::Index kAutoIcDofs = 3 * 32 * 32;
-// The solver that `requested` runs on a system of `dofs` unknowns (automatic resolved).
-LinearSolver chosen_solver(LinearSolver requested, double dofs);
+// The solver that `requested` runs on a system of `dofs` unknowns whose particles' positions
+// at init() span `dimensions` directions (spanned_dimensions in multigrid.hpp; automatic
+// resolved).
+LinearSolver chosen_solver(LinearSolver requested, double dofs, int dimensions);
 // The option's name of a solver ("jacobi", "ic", "cholmod", "factor-pcg", "mg", "auto").
 const char* solver_name(LinearSolver solver);
 // factor-pcg: the longest run of steps that refactorize without trying the CG.

@@ -30,6 +30,16 @@ Eigen::Index block_size(Eigen::Index dofs) {
 
 }  // namespace
 
+int spanned_dimensions(CRef positions) {
+  const Eigen::Index particles = positions.size() / 3;
+  if (particles == 0) return 0;
+  const auto xyz = positions.head(3 * particles).reshaped(3, particles);
+  const Eigen::Vector3d extent = xyz.rowwise().maxCoeff() - xyz.rowwise().minCoeff();
+  int spanned = 0;
+  for (int k = 0; k < 3; ++k) spanned += spans_direction(extent[k], extent.maxCoeff()) ? 1 : 0;
+  return spanned;
+}
+
 void GeometricMultigrid::build(CRef positions, const SpMat& A, CRef free, int sweeps,
                                Eigen::Index coarsest_dofs) {
   levels_.clear();
@@ -106,7 +116,7 @@ void GeometricMultigrid::coarsen(std::size_t from, CRef free) {
     double volume = 1.0;
     int spanned = 0;
     for (Eigen::Index k = 0; k < dims; ++k) {
-      spans_[k] = largest > 0.0 && hi[k] - lo[k] > 1e-6 * largest;
+      spans_[k] = spans_direction(hi[k] - lo[k], largest);
       if (spans_[k]) {
         volume *= hi[k] - lo[k];
         ++spanned;

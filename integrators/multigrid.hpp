@@ -42,6 +42,14 @@
 
 namespace odestudy {
 
+// Whether a coordinate direction of extent `extent` counts as spanned by positions whose
+// largest extent is `largest`: above 1e-6 of it (a flat cloth spans 2 directions, a body 3).
+inline bool spans_direction(double extent, double largest) {
+  return largest > 0.0 && extent > 1e-6 * largest;
+}
+// The number of directions the positions (3 per particle) span, by spans_direction.
+int spanned_dimensions(CRef positions);
+
 class GeometricMultigrid {
  public:
   // The coarsest level's unknowns at most (a CHOLMOD factorization of a few hundred to a

@@ -16,6 +16,9 @@ namespace odestudy {
 struct NetworkSize {
   double particles = 0.0;
   double springs = 0.0;
+  // The directions the particles' initial positions span (2: a flat cloth; 3: a body), which
+  // solver=auto's choice depends on (integrators/linearized_implicit.hpp).
+  int dimensions = 3;
   double dofs() const { return 3.0 * particles; }
   // Stored entries of K (and of D): a 3x3 block per particle and two per spring.
   double jacobian_entries() const { return 9.0 * (particles + 2.0 * springs); }

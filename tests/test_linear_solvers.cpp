@@ -195,24 +195,46 @@ ImplicitSystemMatrix system_pattern(const Problem& p) {
   return A;
 }
 
-// solver=auto, the default: IC(0) CG below kAutoIcDofs unknowns, multigrid CG from there.
-TEST(LinearSolvers, AutoPicksBySize) {
+// solver=auto, the default: on a planar network IC(0) CG below kAutoIcDofs unknowns,
+// multigrid CG from there; on a network spanning three directions IC(0) CG at any size.
+TEST(LinearSolvers, AutoPicksBySizeAndDimension) {
   const double crossover = static_cast<double>(kAutoIcDofs);
-  EXPECT_EQ(chosen_solver(LinearSolver::automatic, crossover - 1.0), LinearSolver::ic);
-  EXPECT_EQ(chosen_solver(LinearSolver::automatic, crossover), LinearSolver::mg);
+  EXPECT_EQ(chosen_solver(LinearSolver::automatic, crossover - 1.0, 2), LinearSolver::ic);
+  EXPECT_EQ(chosen_solver(LinearSolver::automatic, crossover, 2), LinearSolver::mg);
+  EXPECT_EQ(chosen_solver(LinearSolver::automatic, crossover, 3), LinearSolver::ic);
+  EXPECT_EQ(chosen_solver(LinearSolver::automatic, 1e9, 3), LinearSolver::ic);
   for (LinearSolver s : {LinearSolver::jacobi, LinearSolver::ic, LinearSolver::cholmod,
-                         LinearSolver::factor_pcg, LinearSolver::mg}) {
-    EXPECT_EQ(chosen_solver(s, 1.0), s);
-    EXPECT_EQ(chosen_solver(s, 1e9), s);
+                         LinearSolver::factor_pcg, LinearSolver::mg})
+    for (int dimensions : {2, 3}) {
+      EXPECT_EQ(chosen_solver(s, 1.0, dimensions), s);
+      EXPECT_EQ(chosen_solver(s, 1e9, dimensions), s);
+    }
+  // The dimensions come from the initial positions: the flat cloth spans 2, a body 3.
+  EXPECT_EQ(find_problem("cloth")->size(make_problem("cloth", {"n=8"})->parameters()).dimensions,
+            2);
+  {
+    auto cloth = make_problem("cloth", {"n=8"});
+    const MechanicalSystem& m = *cloth->mechanical();
+    Vec x(m.dofs()), v(m.dofs());
+    m.split(cloth->initial_state(), x, v);
+    EXPECT_EQ(spanned_dimensions(x), 2);
+  }
+  {
+    auto body = make_problem("softbody", {"spacing=0.12"});
+    const MechanicalSystem& m = *body->mechanical();
+    Vec x(m.dofs()), v(m.dofs());
+    m.split(body->initial_state(), x, v);
+    EXPECT_EQ(spanned_dimensions(x), 3);
   }
   EXPECT_EQ(Parameters(find_integrator("baraff-witkin")->options).choice("solver"), "auto");
   EXPECT_EQ(Parameters(find_integrator("implicit-euler-cg")->options).choice("solver"), "auto");
 }
 
 // The run and the memory estimate of solver=auto are the chosen solver's, bit for bit.
-void expect_auto_runs(int n, const std::string& chosen, long steps) {
-  SCOPED_TRACE(n);
-  auto p = make_problem("cloth", {fmt::format("n={}", n)});
+void expect_auto_runs(const std::string& problem, const std::string& parameter,
+                      const std::string& chosen, long steps) {
+  SCOPED_TRACE(problem + " " + parameter);
+  auto p = make_problem(problem, {parameter});
   auto automatic = method("baraff-witkin", {});
   auto explicitly = method("baraff-witkin", {"solver=" + chosen});
   Vec y_auto = p->initial_state();
@@ -230,7 +252,8 @@ void expect_auto_runs(int n, const std::string& chosen, long steps) {
   EXPECT_EQ(auto_stats.linear_iterations, chosen_stats.linear_iterations);
   EXPECT_EQ(auto_stats.factorizations, chosen_stats.factorizations);
   EXPECT_GT(auto_stats.linear_iterations, 0);  // both are CGs
-  const NetworkSize size = find_problem("cloth")->size(p->parameters());
+  if (!find_problem(problem)->size) return;    // no memory estimate for this problem
+  const NetworkSize size = find_problem(problem)->size(p->parameters());
   const IntegratorEntry& entry = *find_integrator("baraff-witkin");
   Parameters o(entry.options);
   const double auto_bytes = entry.memory(size, o);
@@ -239,11 +262,16 @@ void expect_auto_runs(int n, const std::string& chosen, long steps) {
 }
 
 TEST(LinearSolvers, AutoRunsIcBelowTheCrossover) {
-  expect_auto_runs(16, "ic", 20);
+  expect_auto_runs("cloth", "n=16", "ic", 20);
 }
 // n = 32: 3 * 32^2 = kAutoIcDofs unknowns, the first cloth that takes the multigrid CG.
 TEST(LinearSolvers, AutoRunsMgFromTheCrossover) {
-  expect_auto_runs(32, "mg", 5);
+  expect_auto_runs("cloth", "n=32", "mg", 5);
+}
+// A soft body of more than kAutoIcDofs unknowns (spacing 0.08: 17445) spans three directions
+// and takes ic.
+TEST(LinearSolvers, AutoRunsIcOnASoftBody) {
+  expect_auto_runs("softbody", "spacing=0.08", "ic", 3);
 }
 
 // factor-pcg cuts a CG at the factorization's cost (factorization_iterations) and solves that

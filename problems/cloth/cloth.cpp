@@ -143,8 +143,10 @@ const ProblemEntry& cloth_entry() {
       // n^2 particles; structural 2 n (n - 1), shear 2 (n - 1)^2, bend 2 n (n - 2) springs.
       [](const Parameters& p) {
         const double n = static_cast<double>(p.integer("n"));
-        return NetworkSize{n * n, 2.0 * n * (n - 1.0) + 2.0 * (n - 1.0) * (n - 1.0) +
-                                      2.0 * n * std::max(0.0, n - 2.0)};
+        return NetworkSize{
+            n * n,
+            2.0 * n * (n - 1.0) + 2.0 * (n - 1.0) * (n - 1.0) + 2.0 * n * std::max(0.0, n - 2.0),
+            /*dimensions=*/2};
       }};
   return entry;
 }
