@@ -43,7 +43,9 @@ int spanned_dimensions(CRef positions) {
 void GeometricMultigrid::build(CRef positions, const SpMat& A, CRef free, int sweeps,
                                Eigen::Index coarsest_dofs) {
   levels_.clear();
-  sweeps_ = sweeps;
+  // At least one sweep: the presmoothing always runs one forward sweep, and the V-cycle is
+  // symmetric only with as many backward sweeps after it.
+  sweeps_ = std::max(1, sweeps);
   fine_ = &A;
   Level fine;
   fine.n = A.rows();
@@ -51,9 +53,11 @@ void GeometricMultigrid::build(CRef positions, const SpMat& A, CRef free, int sw
   levels_.push_back(std::move(fine));
   while (levels_.back().n > coarsest_dofs) {
     const Eigen::Index before = levels_.back().n;
-    // Below the fine level every DOF is free (the fixed ones have no coarse counterpart).
-    const Vec all_free = Vec::Ones(before);
-    coarsen(levels_.size() - 1, levels_.size() == 1 ? free : CRef(all_free));
+    // Below the fine level every DOF is free (the fixed ones have no coarse counterpart) except
+    // those with an empty column of P (identity rows): the next P must not interpolate them.
+    Vec coarse_free = Vec::Ones(before);
+    for (int J : levels_.back().empty) coarse_free[J] = 0.0;
+    coarsen(levels_.size() - 1, levels_.size() == 1 ? free : CRef(coarse_free));
     const Eigen::Index after = levels_.back().n;
     if (after == 0 || after > before * 9 / 10) {  // nothing free, or no longer shrinking
       levels_.pop_back();

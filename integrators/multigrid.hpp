@@ -64,7 +64,8 @@ class GeometricMultigrid {
   bool built() const { return !levels_.empty(); }
   // The coarse operators, the smoothers' block inverses and the coarsest factorization from
   // this A (the pattern of build()); false when A is found not positive definite (a diagonal
-  // block or the coarsest factorization). No allocation.
+  // block or the coarsest factorization). No allocation of ours (CHOLMOD's numeric
+  // factorization of the coarsest level allocates and frees its own temporaries).
   [[nodiscard]] bool setup(const SpMat& A);
   // z = B r, one V-cycle; r and z of the fine DOFs, not aliased. No allocation.
   void apply(CRef r, VRef z);

@@ -123,40 +123,52 @@ TEST(SpringKernels, Avx2GivesTheBaselineBitsWithSomeDampersOff) {
 
 // n = 64: 23938 springs, above the serial threshold, so two threads take the parallel path.
 TEST(SpringKernels, Avx2OnTwoThreadsGivesTheBaselineBitsOnOne) {
+  {
+    const ScopedKernelThreads probe(2);
+    if (kernel_threads() < 2) GTEST_SKIP() << "two kernel threads are not available here";
+  }
   compare_versions(Cloth(cloth_with(64)), 2);
 }
 
 // The refill checks the row indices of a matrix with the pattern's column starts as it writes
 // (BlockPattern::begin_refill): one whose last entry of a column has another row is not
-// misfilled but rebuilt to the network's pattern, bitwise the values of a fresh assembly.
+// misfilled but rebuilt to the network's pattern, bitwise the values of a fresh assembly. Also
+// where only one of K and D has other rows and the other is given empty (so it is filled by
+// additions, not overwritten): the rebuild must start that one again too.
 TEST(SpringKernels, RefillRebuildsAMatrixWithOtherRowsInTheSameColumns) {
   const Cloth cloth(cloth_with(8));
   const State s(cloth);
-  for (Stiffness kind : kKinds) {
-    SCOPED_TRACE(static_cast<int>(kind));
-    SpMat K, D;
-    cloth.force_jacobians(0.0, s.x, s.v, &K, &D, kind);
-    SpMat K_other = K, D_other = D;
-    for (SpMat* m : {&K_other, &D_other}) {
-      // The first column whose last row is not the matrix's last: moved there, still sorted.
-      Eigen::Index c = 0;
-      while (m->innerIndexPtr()[m->outerIndexPtr()[c + 1] - 1] == m->rows() - 1) ++c;
-      ASSERT_LT(c, m->cols());
-      m->innerIndexPtr()[m->outerIndexPtr()[c + 1] - 1] = static_cast<int>(m->rows() - 1);
-      ASSERT_NE(std::memcmp(m->innerIndexPtr(), K.innerIndexPtr(), sizeof(int) * K.nonZeros()), 0);
+  const auto other_rows = [](const SpMat& fresh) {
+    SpMat m = fresh;
+    // The first column whose last row is not the matrix's last: moved there, still sorted.
+    Eigen::Index c = 0;
+    while (m.innerIndexPtr()[m.outerIndexPtr()[c + 1] - 1] == m.rows() - 1) ++c;
+    EXPECT_LT(c, m.cols());
+    m.innerIndexPtr()[m.outerIndexPtr()[c + 1] - 1] = static_cast<int>(m.rows() - 1);
+    EXPECT_NE(std::memcmp(m.innerIndexPtr(), fresh.innerIndexPtr(), sizeof(int) * m.nonZeros()), 0);
+    return m;
+  };
+  enum class Case { both, K_only, D_only };
+  for (Stiffness kind : kKinds)
+    for (Case which : {Case::both, Case::K_only, Case::D_only}) {
+      SCOPED_TRACE(::testing::Message()
+                   << "kind " << static_cast<int>(kind) << ", case " << static_cast<int>(which));
+      SpMat K, D;
+      cloth.force_jacobians(0.0, s.x, s.v, &K, &D, kind);
+      SpMat K_other = which == Case::D_only ? SpMat() : other_rows(K);
+      SpMat D_other = which == Case::K_only ? SpMat() : other_rows(D);
+      cloth.force_jacobians(0.0, s.x, s.v, &K_other, &D_other, kind);
+      for (const auto& [refilled, fresh] : {std::pair{&K_other, &K}, std::pair{&D_other, &D}}) {
+        ASSERT_EQ(refilled->nonZeros(), fresh->nonZeros());
+        EXPECT_EQ(std::memcmp(refilled->innerIndexPtr(), fresh->innerIndexPtr(),
+                              sizeof(int) * fresh->nonZeros()),
+                  0);
+        EXPECT_EQ(std::memcmp(refilled->outerIndexPtr(), fresh->outerIndexPtr(),
+                              sizeof(int) * (fresh->outerSize() + 1)),
+                  0);
+        expect_same_bits(refilled->valuePtr(), fresh->valuePtr(), fresh->nonZeros(), "values");
+      }
     }
-    cloth.force_jacobians(0.0, s.x, s.v, &K_other, &D_other, kind);
-    for (const auto& [refilled, fresh] : {std::pair{&K_other, &K}, std::pair{&D_other, &D}}) {
-      ASSERT_EQ(refilled->nonZeros(), fresh->nonZeros());
-      EXPECT_EQ(std::memcmp(refilled->innerIndexPtr(), fresh->innerIndexPtr(),
-                            sizeof(int) * fresh->nonZeros()),
-                0);
-      EXPECT_EQ(std::memcmp(refilled->outerIndexPtr(), fresh->outerIndexPtr(),
-                            sizeof(int) * (fresh->outerSize() + 1)),
-                0);
-      expect_same_bits(refilled->valuePtr(), fresh->valuePtr(), fresh->nonZeros(), "values");
-    }
-  }
 }
 
 TEST(SpringKernels, BaselineIsAlwaysAvailable) {

@@ -329,9 +329,10 @@ void SpringNetwork::eval_force_jacobians(double t, CRef x, CRef v, SpMat* K, SpM
     };
     fill();
     if (!rows_match.load(std::memory_order_relaxed)) {
-      // K or D has another pattern with as many nonzeros a column: start again in the pattern.
-      if (set_K) pattern_.reset(*K);
-      if (set_D) pattern_.reset(*D);
+      // K or D has another pattern with as many nonzeros a column: start again in the pattern,
+      // both matrices (the one that passed its check has been added to where not set).
+      if (K != nullptr) pattern_.reset(*K);
+      if (damped) pattern_.reset(*D);
       set_K = set_D = false;
       fill();
     }
