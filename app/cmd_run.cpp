@@ -68,6 +68,13 @@ std::string_view energy_reference_name(const RunSummary& s) {
   return *s.energy_reference == EnergyReference::exact ? "exact" : "initial";
 }
 
+// What the method chose itself at init (solver=auto's solver), by option name.
+nlohmann::json resolved_options_json(const Integrator& integrator) {
+  nlohmann::json j = nlohmann::json::object();
+  for (const auto& [name, value] : integrator.resolved_options()) j[name] = value;
+  return j;
+}
+
 nlohmann::json energy_json(const RunSummary& s) {
   return {
       {"initial", json_number(s.energy_initial)},
@@ -296,6 +303,7 @@ int run(const RunFlags& f) {
       {"integrator", entry.info.name},
       {"parameters", parameters_json(problem->parameters())},
       {"options", parameters_json(options)},
+      {"resolved_options", resolved_options_json(*integrator)},
       {"dt", spec.h()},
       {"t_end", spec.t_end},
       {"steps", spec.steps},
@@ -351,6 +359,9 @@ int run(const RunFlags& f) {
   }
   fmt::print("  status            {}{}\n", run_status_name(r.status),
              r.message.empty() ? "" : " (" + r.message + ")");
+  for (const auto& [name, value] : integrator->resolved_options())
+    fmt::print("  {:<17} {} (asked for: {})\n", name, value,
+               options.has(name) ? options.text(name) : "-");
   // An adaptive method's evaluations a step are its own business: they are not per interval.
   fmt::print("  rhs evaluations   {}{}\n", r.evals.rhs,
              adaptive ? ""

@@ -5,6 +5,8 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "odestudy/problems/parameters.hpp"
 #include "odestudy/problems/problem.hpp"
@@ -65,6 +67,9 @@ class Integrator {
   // Advances y from t to t + h in place.
   [[nodiscard]] virtual StepStatus step(const Problem& p, double t, double h, Vec& y,
                                         StepStats& stats) = 0;
+  // The options whose value the method chose itself in the last init(), as name and value
+  // (e.g. solver=auto resolved by the system's size and dimension); empty for most methods.
+  virtual std::vector<std::pair<std::string, std::string>> resolved_options() const { return {}; }
 };
 
 // The reason a method needing the x'' view refuses a problem without one.

@@ -286,6 +286,9 @@ class LinearizedImplicitEuler final : public Integrator {
   void init(const Problem& p, double t0, const Vec& y0) override;
   // The solver the last init() chose (solver=auto resolved by the system's size).
   LinearSolver solver() const { return options_.solver; }
+  std::vector<std::pair<std::string, std::string>> resolved_options() const override {
+    return {{"solver", solver_name(options_.solver)}};
+  }
   [[nodiscard]] StepStatus step(const Problem& p, double t, double h, Vec& y,
                                 StepStats& stats) override;
 

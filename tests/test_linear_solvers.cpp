@@ -390,6 +390,28 @@ void expect_frame_rate_run_ok(long n) {
   EXPECT_EQ(j["solver_fallbacks"], 0);
 }
 
+// The run JSON names the solver auto resolved to (the cloth of n x n particles: ic below
+// 3 x 32^2 unknowns, mg from there; a body: ic), and the solver asked for by name.
+TEST(LinearSolvers, CliRecordsTheSolverAutoChose) {
+  const auto solver_of = [](const std::string& args) {
+    const auto o = run_cli("run " + args + " --steps 1 --t-end 0.01 --json");
+    EXPECT_EQ(o.code, 0) << o.err;
+    return nlohmann::json::parse(o.out)["resolved_options"];
+  };
+  EXPECT_EQ(solver_of("--problem cloth --set n=31 --integrator baraff-witkin")["solver"], "ic");
+  EXPECT_EQ(solver_of("--problem cloth --set n=32 --integrator baraff-witkin")["solver"], "mg");
+  EXPECT_EQ(solver_of("--problem cloth --set n=32 --integrator implicit-euler-cg")["solver"], "mg");
+  EXPECT_EQ(solver_of("--problem cloth --set n=32 --integrator baraff-witkin --opt "
+                      "solver=cholmod")["solver"],
+            "cholmod");
+  EXPECT_EQ(solver_of("--problem softbody --set spacing=0.12 --integrator baraff-witkin")["solver"],
+            "ic");
+  // A method that chooses nothing records an empty object.
+  const nlohmann::json none = solver_of("--problem cloth --set n=8 --integrator rk4");
+  EXPECT_TRUE(none.is_object());
+  EXPECT_TRUE(none.empty());
+}
+
 TEST(LinearSolvers, CliFrameRateClothRunsOk) {
   expect_frame_rate_run_ok(32);
 }
