@@ -4,6 +4,9 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
+#include <limits>
+#include <string>
 
 #include "odestudy/problems/network/parallel.hpp"
 
@@ -138,7 +141,8 @@ std::vector<ParameterSpec> linear_solve_option_specs() {
           "solver", solver_names(), kSolverNames.size() - 1,
           "linear solver: Jacobi CG, IC(0) CG, CHOLMOD Cholesky each step, CG "
           "preconditioned by an earlier step's CHOLMOD factor, CG preconditioned by a "
-          "geometric multigrid V-cycle; auto: ic below 3 * 32^2 unknowns, mg from there"),
+          "geometric multigrid V-cycle; auto: ic below 3 * 32^2 unknowns, mg from there (ic on a "
+          "body), Jacobi CG on a step it provably solves in at most 50 iterations"),
       ParameterSpec::flag("fallback", true,
                           "redo a CG solve that reaches cg_max_iter with CHOLMOD (the pattern "
                           "is analyzed at setup)"),
@@ -183,6 +187,33 @@ LinearSolver chosen_solver(LinearSolver requested, double dofs, int dimensions) 
   if (requested != LinearSolver::automatic) return requested;
   if (dimensions > 2) return LinearSolver::ic;
   return dofs < static_cast<double>(kAutoIcDofs) ? LinearSolver::ic : LinearSolver::mg;
+}
+
+double jacobi_cg_iteration_bound(const SpMat& A, double tol) {
+  constexpr double kNone = std::numeric_limits<double>::infinity();
+  double r = 0.0, smallest = kNone, largest = 0.0;
+  for (Eigen::Index col = 0; col < A.outerSize(); ++col) {
+    double diagonal = 0.0, off = 0.0;
+    for (SpMat::InnerIterator it(A, col); it; ++it) {
+      if (it.row() == col) {
+        diagonal = it.value();
+      } else {
+        off += std::abs(it.value());
+      }
+    }
+    if (!(diagonal > 0.0)) return kNone;
+    r = std::max(r, off / diagonal);  // a column of the symmetric A is its row
+    if (!(r < 1.0)) return kNone;
+    smallest = std::min(smallest, diagonal);
+    largest = std::max(largest, diagonal);
+  }
+  if (A.outerSize() == 0) return 0.0;
+  const double kappa = (1.0 + r) / (1.0 - r);
+  const double root = std::sqrt(kappa);
+  const double residual_factor = 2.0 * root * std::sqrt(largest / smallest) / tol;
+  if (residual_factor <= 1.0) return 0.0;
+  if (r == 0.0) return 1.0;  // A diagonal: Jacobi is its inverse
+  return std::ceil(std::log(residual_factor) / std::log((root + 1.0) / (root - 1.0)));
 }
 
 const char* solver_name(LinearSolver solver) {
@@ -246,6 +277,8 @@ void LinearizedImplicitEuler::init(const Problem& p, double t0, const Vec& y0) {
   rest_ = x_;
   options_.solver =
       chosen_solver(requested_solver_, static_cast<double>(n), spanned_dimensions(x_));
+  step_solver_ = options_.solver;
+  jacobi_steps_ = 0;
   // One Jacobian evaluation learns the patterns that step() refills.
   if (!options_.matrix_free) {
     m.force_jacobians(t0, x_, v_, &K_, damping_ ? &D_ : nullptr, kind_);
@@ -363,8 +396,7 @@ bool LinearizedImplicitEuler::prepare_preconditioner(StepStats& stats) {
           info_.name, i, aii);
       return false;
     }
-    if (options_.jacobi && options_.solver == LinearSolver::jacobi)
-      inverse_diagonal_[static_cast<Eigen::Index>(i)] = 1.0 / aii;
+    if (options_.jacobi) inverse_diagonal_[static_cast<Eigen::Index>(i)] = 1.0 / aii;
   }
   return true;
 }
@@ -394,6 +426,14 @@ StepStatus LinearizedImplicitEuler::step(const Problem& p, double t, double h, V
     return StepStatus::diverged;
   }
   if (!prepare_preconditioner(stats)) return StepStatus::linear_solve_failed;
+  // auto: Jacobi CG where its iterations are bounded below what a step of the chosen solver
+  // costs (kAutoJacobiIterations).
+  step_solver_ = options_.solver;
+  if (requested_solver_ == LinearSolver::automatic && !options_.matrix_free && options_.jacobi &&
+      jacobi_cg_iteration_bound(A_.matrix(), options_.tol) <= kAutoJacobiIterations) {
+    step_solver_ = LinearSolver::jacobi;
+    ++jacobi_steps_;
+  }
 
   if (const StepStatus status = solve_system(h, stats); status != StepStatus::ok) return status;
   // v+ = v + dv, x+ = x + h v+
@@ -462,8 +502,16 @@ long LinearizedImplicitEuler::cut_iterations() const {
   return std::max(1L, std::lround(factorization_cost_));
 }
 
+std::vector<std::pair<std::string, std::string>> LinearizedImplicitEuler::resolved_options() const {
+  std::vector<std::pair<std::string, std::string>> resolved{
+      {"solver", solver_name(options_.solver)}};
+  if (requested_solver_ == LinearSolver::automatic)
+    resolved.emplace_back("jacobi_steps", std::to_string(jacobi_steps_));
+  return resolved;
+}
+
 StepStatus LinearizedImplicitEuler::solve_system(double h, StepStats& stats) {
-  const LinearSolver solver = options_.solver;
+  const LinearSolver solver = step_solver_;
   if (solver == LinearSolver::factor_pcg && direct_steps_left_ > 0) {
     --direct_steps_left_;
     return solve_directly(stats);

@@ -177,7 +177,8 @@ CgResult preconditioned_cg(const ApplyA& apply_A, CRef inverse_diagonal, CRef b,
 //   automatic   on a network whose rest positions span a plane (the cloth): ic for systems of
 //               fewer than kAutoIcDofs unknowns, mg from there (the crossover measured by
 //               bench_solvers); on a network spanning three directions (a soft body): ic
-//               (chosen_solver below).
+//               (chosen_solver below); and on any step whose A bounds Jacobi CG's iterations
+//               by kAutoJacobiIterations, Jacobi CG (the explicit methods' step sizes).
 enum class LinearSolver { jacobi, ic, cholmod, factor_pcg, mg, automatic };
 
 // solver=auto's crossover: IC(0) CG below this many unknowns, multigrid CG from there.
@@ -190,6 +191,24 @@ enum class LinearSolver { jacobi, ic, cholmod, factor_pcg, mg, automatic };
 // steps of the default soft body at spacing 0.08, 17445 unknowns: ic 9.4 s, mg 14.4 s, cholmod
 // 56.8 s; README, "Linear solvers"), so auto keeps ic there at any size.
 inline constexpr Eigen::Index kAutoIcDofs = 3 * 32 * 32;
+// A step whose Jacobi-preconditioned CG provably needs at most this many iterations
+// (jacobi_cg_iteration_bound) is solved by Jacobi CG under auto, whatever the size: at the
+// explicit methods' step sizes A is close to M and one step of ic or mg (a factorization or a
+// hierarchy's Galerkin products, then its iterations) costs more. Measured on the default
+// cloth's fall with implicit-euler-cg (100 steps, loaded machine): a Jacobi iteration 0.1 ms at
+// n = 32 over about 3 ms of assembly a step; an mg step 9.9 to 15.9 ms from h = 1e-4 to 6.4e-3,
+// i.e. 70 to 130 Jacobi iterations; ic 4.4 ms against Jacobi's 2.0 at h = 1e-4 (5 iterations).
+// The bound overestimates the iterations, so the limit is below those crossovers.
+inline constexpr double kAutoJacobiIterations = 50.0;
+// An upper bound on the iterations Jacobi-preconditioned CG needs on the symmetric A to reduce
+// its residual by `tol`, from Gershgorin's theorem: the eigenvalues of diag(A)^-1 A lie within
+// r = max_i sum_(j != i) |a_ij| / a_ii of 1, so for r < 1 A is positive definite and the
+// preconditioned condition number kappa <= (1 + r) / (1 - r); CG's bound 2 rho^k with rho =
+// (sqrt kappa - 1) / (sqrt kappa + 1) on the A-norm error of the scaled system, times sqrt
+// kappa for its residual and sqrt(max a_ii / min a_ii) for the unscaled residual |r| / |b| that
+// the CG tests, gives k = ln(2 sqrt kappa sqrt(max a_ii / min a_ii) / tol) / ln(1 / rho).
+// Infinity where r >= 1 (no bound) or a diagonal entry is not positive.
+double jacobi_cg_iteration_bound(const SpMat& A, double tol);
 // The solver that `requested` runs on a system of `dofs` unknowns whose particles' positions
 // at init() span `dimensions` directions (spanned_dimensions in multigrid.hpp; automatic
 // resolved).
@@ -286,9 +305,8 @@ class LinearizedImplicitEuler final : public Integrator {
   void init(const Problem& p, double t0, const Vec& y0) override;
   // The solver the last init() chose (solver=auto resolved by the system's size).
   LinearSolver solver() const { return options_.solver; }
-  std::vector<std::pair<std::string, std::string>> resolved_options() const override {
-    return {{"solver", solver_name(options_.solver)}};
-  }
+  // The solver, and under auto the steps solved by Jacobi CG (kAutoJacobiIterations).
+  std::vector<std::pair<std::string, std::string>> resolved_options() const override;
   [[nodiscard]] StepStatus step(const Problem& p, double t, double h, Vec& y,
                                 StepStats& stats) override;
 
@@ -313,8 +331,10 @@ class LinearizedImplicitEuler final : public Integrator {
 
   const MethodInfo& info_;
   bool implicit_damping_;
-  LinearSolver requested_solver_;  // as given (automatic before init() chose)
-  LinearSolveOptions options_;     // with the chosen solver
+  LinearSolver requested_solver_;                    // as given (automatic before init() chose)
+  LinearSolveOptions options_;                       // with the chosen solver
+  LinearSolver step_solver_ = LinearSolver::jacobi;  // this step's: options_.solver or jacobi
+  long jacobi_steps_ = 0;  // auto: steps since init() that Jacobi CG solved
   Stiffness kind_;
 
   const MechanicalSystem* system_ = nullptr;

@@ -9,6 +9,7 @@
 #include <Eigen/Dense>
 #include <array>
 #include <chrono>
+#include <cmath>
 #include <nlohmann/json.hpp>
 #include <random>
 
@@ -388,6 +389,103 @@ void expect_frame_rate_run_ok(long n) {
   EXPECT_EQ(j["linear_solves"], 60);
   EXPECT_EQ(j["factorizations"], 60);
   EXPECT_EQ(j["solver_fallbacks"], 0);
+}
+
+// Gershgorin's bound on Jacobi CG's iterations holds on random symmetric matrices of every
+// diagonal dominance: the measured iterations never exceed it, and it is no bound (infinite)
+// where a row's off-diagonal sum reaches its diagonal. Its kappa bound holds against the dense
+// eigenvalues of diag(A)^-1/2 A diag(A)^-1/2.
+TEST(LinearSolvers, JacobiIterationBoundHoldsOnRandomMatrices) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::uniform_int_distribution<int> pick(0, 119);
+  const Eigen::Index n = 120;
+  for (double dominance : {0.05, 0.3, 0.6, 0.9, 0.99}) {
+    SCOPED_TRACE(dominance);
+    Eigen::MatrixXd dense = Eigen::MatrixXd::Zero(n, n);
+    for (int e = 0; e < 6 * n; ++e) {
+      const int i = pick(rng), j = pick(rng);
+      if (i == j) continue;
+      const double a = u(rng);
+      dense(i, j) += a;
+      dense(j, i) += a;
+    }
+    double r = 0.0;
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const double off = dense.row(i).cwiseAbs().sum();
+      // Diagonals that spread over two orders of magnitude, each row's dominance at most the
+      // given one.
+      const double diagonal = std::max(off / dominance, std::pow(10.0, 1.0 + u(rng)));
+      dense(i, i) = diagonal;
+      r = std::max(r, off / diagonal);
+    }
+    const SpMat A = dense.sparseView();
+    const double bound = jacobi_cg_iteration_bound(A, 1e-8);
+    ASSERT_TRUE(std::isfinite(bound));
+    const Vec d = dense.diagonal();
+    const Eigen::MatrixXd scaled = d.cwiseSqrt().cwiseInverse().asDiagonal() * dense *
+                                   d.cwiseSqrt().cwiseInverse().asDiagonal();
+    const Eigen::VectorXd lambda =
+        Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(scaled).eigenvalues();
+    EXPECT_GT(lambda.minCoeff(), 0.0);
+    EXPECT_LE(lambda.maxCoeff() / lambda.minCoeff(), (1.0 + r) / (1.0 - r) * (1.0 + 1e-12));
+    CgWorkspace w;
+    w.resize(n);
+    const Vec inverse_diagonal = d.cwiseInverse();
+    for (int trial = 0; trial < 5; ++trial) {
+      Vec b(n), x(n);
+      for (Eigen::Index i = 0; i < n; ++i) b[i] = u(rng);
+      const CgResult cg = preconditioned_cg([&](CRef p, VRef out) { out.noalias() = A * p; },
+                                            inverse_diagonal, b, x, 1e-8, 100000, w);
+      ASSERT_EQ(cg.outcome, CgResult::Outcome::converged);
+      EXPECT_LE(static_cast<double>(cg.iterations), bound);
+    }
+    // A row whose off-diagonal sum exceeds its diagonal: no bound.
+    Eigen::MatrixXd weak = dense;
+    const double off0 = weak.row(0).cwiseAbs().sum() - weak(0, 0);
+    ASSERT_GT(off0, 0.0);
+    weak(0, 0) = 0.99 * off0;
+    EXPECT_TRUE(std::isinf(jacobi_cg_iteration_bound(weak.sparseView(), 1e-8)));
+  }
+  Eigen::MatrixXd negative = Eigen::MatrixXd::Identity(3, 3);
+  negative(1, 1) = -1.0;
+  EXPECT_TRUE(std::isinf(jacobi_cg_iteration_bound(negative.sparseView(), 1e-8)));
+}
+
+// auto solves a step by Jacobi CG where the bound says it needs few iterations: on the cloth
+// at an explicit method's step size (bench_steps' h at n = 32) every step, bit for bit the
+// steps of solver=jacobi; at h = 1/60 none (AutoRunsIcBelowTheCrossover and the mg runs
+// compare those bit for bit with the size's solver).
+TEST(LinearSolvers, AutoTakesJacobiOnWellConditionedSteps) {
+  auto p = make_problem("cloth", {"n=32"});
+  const double h = 1.02e-4;
+  for (const char* name : {"baraff-witkin", "implicit-euler-cg"}) {
+    SCOPED_TRACE(name);
+    auto automatic = method(name, {});
+    auto jacobi = method(name, {"solver=jacobi"});
+    Vec y_auto = p->initial_state(), y_jacobi = y_auto;
+    automatic->init(*p, 0.0, y_auto);
+    jacobi->init(*p, 0.0, y_jacobi);
+    StepStats auto_stats, jacobi_stats;
+    for (long k = 0; k < 5; ++k) {
+      const double t = static_cast<double>(k) * h;
+      ASSERT_EQ(automatic->step(*p, t, h, y_auto, auto_stats), StepStatus::ok);
+      ASSERT_EQ(jacobi->step(*p, t, h, y_jacobi, jacobi_stats), StepStatus::ok);
+    }
+    EXPECT_EQ(y_auto, y_jacobi);
+    EXPECT_EQ(auto_stats.linear_iterations, jacobi_stats.linear_iterations);
+    EXPECT_EQ(auto_stats.factorizations, 0);
+    const auto resolved = automatic->resolved_options();
+    ASSERT_EQ(resolved.size(), 2u);
+    EXPECT_EQ(resolved[0].second, "mg");
+    EXPECT_EQ(resolved[1], (std::pair<std::string, std::string>{"jacobi_steps", "5"}));
+  }
+  auto frame = method("baraff-witkin", {});
+  Vec y = p->initial_state();
+  frame->init(*p, 0.0, y);
+  StepStats stats;
+  ASSERT_EQ(frame->step(*p, 0.0, kFrame, y, stats), StepStatus::ok);
+  EXPECT_EQ(frame->resolved_options()[1].second, "0");
 }
 
 // The run JSON names the solver auto resolved to (the cloth of n x n particles: ic below
