@@ -20,6 +20,8 @@ const Kernels* avx2_kernels();
 namespace {
 
 #if defined(__SSE2__)
+#include "particle_add.inc"
+
 // Two doubles in the lanes of one SSE2 register (every x86-64 processor has them).
 struct LaneOps {
   using T = __m128d;
@@ -37,6 +39,14 @@ struct LaneOps {
     _mm_store_sd(out + 2, a[2]);
     _mm_storeu_pd(out + 4, _mm_unpackhi_pd(a[0], a[1]));
     _mm_storeh_pd(out + 6, a[2]);
+  }
+  static void accumulate3(const Lanes* a, const std::int32_t* i, const std::int32_t* j, double* f) {
+    const Lanes xy[2] = {_mm_unpacklo_pd(a[0], a[1]), _mm_unpackhi_pd(a[0], a[1])};
+    const Lanes z[2] = {a[2], _mm_unpackhi_pd(a[2], a[2])};
+    for (int l = 0; l < 2; ++l) {
+      add_to_particle(f + 3 * static_cast<std::ptrdiff_t>(i[l]), xy[l], z[l], false);
+      add_to_particle(f + 3 * static_cast<std::ptrdiff_t>(j[l]), xy[l], z[l], true);
+    }
   }
   static Lanes sqrt_of(Lanes a) { return _mm_sqrt_pd(a); }
   static Lanes like(double c) { return _mm_set1_pd(c); }
@@ -64,6 +74,14 @@ struct LaneOps {
   static void store3(const Lanes* a, double* out) {
     for (int q = 0; q < 3; ++q) out[q] = a[q][0], out[4 + q] = a[q][1];
   }
+  static void accumulate3(const Lanes* a, const std::int32_t* i, const std::int32_t* j, double* f) {
+    for (int l = 0; l < 2; ++l) {
+      double* fi = f + 3 * static_cast<std::ptrdiff_t>(i[l]);
+      double* fj = f + 3 * static_cast<std::ptrdiff_t>(j[l]);
+      for (int q = 0; q < 3; ++q) fi[q] = fi[q] + a[q][l];
+      for (int q = 0; q < 3; ++q) fj[q] = fj[q] - a[q][l];
+    }
+  }
   static Lanes sqrt_of(Lanes a) { return Lanes{std::sqrt(a[0]), std::sqrt(a[1])}; }
   static Lanes like(double c) { return Lanes{c, c}; }
   static Mask less(Lanes a, Lanes b) { return a < b; }
@@ -74,7 +92,8 @@ struct LaneOps {
 
 #include "spring_lanes.inc"
 
-constexpr Kernels kBaseline{force_chunk, product_chunk, blocks_chunk};
+constexpr Kernels kBaseline{force_chunk, force_accumulate, product_chunk, product_accumulate,
+                            blocks_chunk};
 
 bool processor_has_avx2() {
 #if defined(__x86_64__) || defined(__i386__)

@@ -49,12 +49,20 @@ constexpr std::size_t kResult = 4;
 // f_i = (k (L - l0) + kd (u . r)) r, r = d * (1 / L), d = x_j - x_i, u = v_j - v_i.
 using ForceChunk = void (*)(const Springs& springs, const double* x, const double* v,
                             std::size_t begin, std::size_t end, double* out);
+// The same force of springs [begin, end) (any number) added to f at particle i and subtracted
+// at j, spring after spring in list order (the order of the one-thread sum).
+using ForceAccumulate = void (*)(const Springs& springs, const double* x, const double* v,
+                                 std::size_t begin, std::size_t end, double* f);
 // K_ij (p_j - p_i) of springs [begin, end): the spring block, transverse term clamped at 0 if
 // `clamp` (Stiffness::spring_definite), plus the damper's position block if `damper`
 // (Stiffness::exact).
 using ProductChunk = void (*)(const Springs& springs, const double* x, const double* v,
                               const double* p, bool clamp, bool damper, std::size_t begin,
                               std::size_t end, double* out);
+// The same added to out at particle i and subtracted at j, as ForceAccumulate.
+using ProductAccumulate = void (*)(const Springs& springs, const double* x, const double* v,
+                                   const double* p, bool clamp, bool damper, std::size_t begin,
+                                   std::size_t end, double* out);
 
 // The K_ij block (K != nullptr; clamp and damper as above) and D_ij = kd r r^T block
 // (D != nullptr) of the springs incident[e] >> 1, e < count (at most kChunk): entry q of the
@@ -65,7 +73,9 @@ using BlocksChunk = void (*)(const Springs& springs, const double* x, const doub
 
 struct Kernels {
   ForceChunk force;
+  ForceAccumulate force_accumulate;
   ProductChunk product;
+  ProductAccumulate product_accumulate;
   BlocksChunk blocks;
 };
 

@@ -15,6 +15,8 @@ namespace odestudy::spring_kernels {
 #if defined(__AVX2__)
 namespace {
 
+#include "particle_add.inc"
+
 struct LaneOps {
   using T = __m256d;
   using Lanes = T;
@@ -45,6 +47,20 @@ struct LaneOps {
     _mm256_storeu_pd(out + 8, _mm256_permute2f128_pd(xy02, z02, 0x31));
     _mm256_storeu_pd(out + 12, _mm256_permute2f128_pd(xy13, z13, 0x31));
   }
+  // x, y, z of four springs transposed into four (x, y) and four z, added in lane order.
+  static void accumulate3(const Lanes* a, const std::int32_t* i, const std::int32_t* j, double* f) {
+    const Lanes xy02 = _mm256_unpacklo_pd(a[0], a[1]);
+    const Lanes xy13 = _mm256_unpackhi_pd(a[0], a[1]);
+    const __m128d z01 = _mm256_castpd256_pd128(a[2]);
+    const __m128d z23 = _mm256_extractf128_pd(a[2], 1);
+    const __m128d xy[4] = {_mm256_castpd256_pd128(xy02), _mm256_castpd256_pd128(xy13),
+                           _mm256_extractf128_pd(xy02, 1), _mm256_extractf128_pd(xy13, 1)};
+    const __m128d z[4] = {z01, _mm_unpackhi_pd(z01, z01), z23, _mm_unpackhi_pd(z23, z23)};
+    for (int l = 0; l < 4; ++l) {
+      add_to_particle(f + 3 * static_cast<std::ptrdiff_t>(i[l]), xy[l], z[l], false);
+      add_to_particle(f + 3 * static_cast<std::ptrdiff_t>(j[l]), xy[l], z[l], true);
+    }
+  }
   static Lanes sqrt_of(Lanes a) { return _mm256_sqrt_pd(a); }
   static Lanes like(double c) { return _mm256_set1_pd(c); }
   static Lanes less(Lanes a, Lanes b) { return _mm256_cmp_pd(a, b, _CMP_LT_OQ); }
@@ -54,7 +70,8 @@ struct LaneOps {
 
 #include "spring_lanes.inc"
 
-constexpr Kernels kAvx2{force_chunk, product_chunk, blocks_chunk};
+constexpr Kernels kAvx2{force_chunk, force_accumulate, product_chunk, product_accumulate,
+                        blocks_chunk};
 
 }  // namespace
 

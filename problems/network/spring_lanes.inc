@@ -5,11 +5,19 @@
 //             (kLanes consecutive doubles), gather3 (out[q] lane l = base[3 idx[l] + q], q < 3,
 //             l < kLanes: the three coordinates of kLanes particles), store, store3 (lane l
 //             of a[q] to out[4 l + q], q < 3: kLanes springs' vectors, one per 4 doubles),
+//             accumulate3 (for l = 0 .. kLanes - 1 in turn: lane l of a[q] added to
+//             f[3 i[l] + q] and subtracted from f[3 j[l] + q], q < 3, as add_to() does it),
 //             sqrt_of, like (a constant in every lane), less, equal, select
 // so that nothing defined here is shared between the two (no inline function compiled with
 // AVX2 can be picked by the linker for the baseline). Every lane does the operations of the
 // scalar code in the same order. The templates take the operations O (ScalarOps or LaneOps),
 // not the register type, whose attributes a template argument would drop.
+
+// o[0 .. 2] += r[0 .. 2], or -= with `j_side`: a spring's result added to its particle i or
+// subtracted from its particle j.
+inline void add_to(double* o, const double* r, bool j_side) {
+  for (int c = 0; c < 3; ++c) o[c] = j_side ? o[c] - r[c] : o[c] + r[c];
+}
 
 struct ScalarOps {
   using T = double;
@@ -22,6 +30,11 @@ struct ScalarOps {
   static void store(double a, double* out) { *out = a; }
   static void store3(const double* a, double* out) {
     for (int q = 0; q < 3; ++q) out[q] = a[q];
+  }
+  static void accumulate3(const double* a, const std::int32_t* i, const std::int32_t* j,
+                          double* f) {
+    add_to(f + 3 * static_cast<std::ptrdiff_t>(*i), a, false);
+    add_to(f + 3 * static_cast<std::ptrdiff_t>(*j), a, true);
   }
   static double sqrt_of(double a) { return std::sqrt(a); }
   static double like(double c) { return c; }
@@ -116,26 +129,23 @@ struct PairBlock {
   }
 };
 
-// Spring s's (ScalarOps) or springs s .. s + kLanes - 1's (LaneOps) force on i into out[0 .. 2]
-// (out[4 .. 6], ...).
-template <class O>
-void force_of(const spring_kernels::Springs& sp, const double* x, const double* v, std::size_t s,
-              double* out) {
-  using T = typename O::T;
+// Spring s's (ScalarOps) or springs s .. s + kLanes - 1's (LaneOps) force on i into f[0 .. 2].
+template <class O, class T = typename O::T>
+[[gnu::always_inline]] inline void force_of(const spring_kernels::Springs& sp, const double* x,
+                                            const double* v, std::size_t s, T* f) {
   T d[3], u[3];
   difference<O>(x, sp.i + s, sp.j + s, d);
   difference<O>(v, sp.i + s, sp.j + s, u);
   const SpringGeometry<O> g(d);
   const T c = O::load(sp.k + s) * (g.L - O::load(sp.l0 + s)) + O::load(sp.kd + s) * dot3<O>(u, g.r);
-  const T f[3] = {c * g.r[0], c * g.r[1], c * g.r[2]};
-  O::store3(f, out);
+  for (int q = 0; q < 3; ++q) f[q] = c * g.r[q];
 }
 
 // The same for K_ij (p_j - p_i).
-template <class O>
-void product_of(const spring_kernels::Springs& sp, const double* x, const double* v,
-                const double* p, bool clamp, bool damper, std::size_t s, double* out) {
-  using T = typename O::T;
+template <class O, class T = typename O::T>
+[[gnu::always_inline]] inline void product_of(const spring_kernels::Springs& sp, const double* x,
+                                              const double* v, const double* p, bool clamp,
+                                              bool damper, std::size_t s, T* Bq) {
   T d[3], q[3], u[3] = {};
   difference<O>(x, sp.i + s, sp.j + s, d);
   difference<O>(p, sp.i + s, sp.j + s, q);
@@ -143,9 +153,7 @@ void product_of(const spring_kernels::Springs& sp, const double* x, const double
   const SpringGeometry<O> g(d);
   const PairBlock<O> B(g, O::load(sp.k + s), O::load(sp.kd + s), O::load(sp.l0 + s), u, clamp,
                        damper);
-  T Bq[3];
   B.apply(g, q, damper, Bq);
-  O::store3(Bq, out);
 }
 
 // The K_ij block (K != nullptr) and D_ij = kd r r^T block (D != nullptr) of spring s (or
@@ -176,30 +184,85 @@ void blocks_of(const spring_kernels::Springs& sp, const double* x, const double*
 
 // Springs [begin, end) through `lane` kLanes at a time, the rest through `single` one by one.
 template <class Lane, class Single>
-void over_chunk(std::size_t begin, std::size_t end, double* out, const Lane& lane,
-                const Single& single) {
+void over_chunk(std::size_t begin, std::size_t end, const Lane& lane, const Single& single) {
   std::size_t s = begin;
-  const auto at = [&](std::size_t t) {
-    return out == nullptr ? nullptr : out + spring_kernels::kResult * (t - begin);
-  };
-  for (; s + LaneOps::kLanes <= end; s += LaneOps::kLanes) lane(s, at(s));
-  for (; s < end; ++s) single(s, at(s));
+  for (; s + LaneOps::kLanes <= end; s += LaneOps::kLanes) lane(s);
+  for (; s < end; ++s) single(s);
+}
+
+// A chunk kernel's results, spring s's at out + kResult (s - begin) (Stored) or added to its
+// particles (Accumulated), one spring (ScalarOps) or kLanes springs (LaneOps) at a time.
+struct Stored {
+  double* out;
+  std::size_t begin;
+  template <class O, class T = typename O::T>
+  void put(const spring_kernels::Springs&, std::size_t s, const T* r) const {
+    O::store3(r, out + spring_kernels::kResult * (s - begin));
+  }
+};
+struct Accumulated {
+  double* f;
+  template <class O, class T = typename O::T>
+  void put(const spring_kernels::Springs& sp, std::size_t s, const T* r) const {
+    O::accumulate3(r, sp.i + s, sp.j + s, f);
+  }
+};
+
+template <class Sink>
+void force_springs(const spring_kernels::Springs& sp, const double* x, const double* v,
+                   std::size_t begin, std::size_t end, const Sink& sink) {
+  over_chunk(
+      begin, end,
+      [&](std::size_t s) {
+        LaneOps::T r[3];
+        force_of<LaneOps>(sp, x, v, s, r);
+        sink.template put<LaneOps>(sp, s, r);
+      },
+      [&](std::size_t s) {
+        double r[3];
+        force_of<ScalarOps>(sp, x, v, s, r);
+        sink.template put<ScalarOps>(sp, s, r);
+      });
+}
+
+template <class Sink>
+void product_springs(const spring_kernels::Springs& sp, const double* x, const double* v,
+                     const double* p, bool clamp, bool damper, std::size_t begin, std::size_t end,
+                     const Sink& sink) {
+  over_chunk(
+      begin, end,
+      [&](std::size_t s) {
+        LaneOps::T r[3];
+        product_of<LaneOps>(sp, x, v, p, clamp, damper, s, r);
+        sink.template put<LaneOps>(sp, s, r);
+      },
+      [&](std::size_t s) {
+        double r[3];
+        product_of<ScalarOps>(sp, x, v, p, clamp, damper, s, r);
+        sink.template put<ScalarOps>(sp, s, r);
+      });
 }
 
 void force_chunk(const spring_kernels::Springs& sp, const double* x, const double* v,
                  std::size_t begin, std::size_t end, double* out) {
-  over_chunk(
-      begin, end, out, [&](std::size_t s, double* o) { force_of<LaneOps>(sp, x, v, s, o); },
-      [&](std::size_t s, double* o) { force_of<ScalarOps>(sp, x, v, s, o); });
+  force_springs(sp, x, v, begin, end, Stored{out, begin});
+}
+
+void force_accumulate(const spring_kernels::Springs& sp, const double* x, const double* v,
+                      std::size_t begin, std::size_t end, double* f) {
+  force_springs(sp, x, v, begin, end, Accumulated{f});
 }
 
 void product_chunk(const spring_kernels::Springs& sp, const double* x, const double* v,
                    const double* p, bool clamp, bool damper, std::size_t begin, std::size_t end,
                    double* out) {
-  over_chunk(
-      begin, end, out,
-      [&](std::size_t s, double* o) { product_of<LaneOps>(sp, x, v, p, clamp, damper, s, o); },
-      [&](std::size_t s, double* o) { product_of<ScalarOps>(sp, x, v, p, clamp, damper, s, o); });
+  product_springs(sp, x, v, p, clamp, damper, begin, end, Stored{out, begin});
+}
+
+void product_accumulate(const spring_kernels::Springs& sp, const double* x, const double* v,
+                        const double* p, bool clamp, bool damper, std::size_t begin,
+                        std::size_t end, double* out) {
+  product_springs(sp, x, v, p, clamp, damper, begin, end, Accumulated{out});
 }
 
 void blocks_chunk(const spring_kernels::Springs& sp, const double* x, const double* v,
@@ -220,11 +283,9 @@ void blocks_chunk(const spring_kernels::Springs& sp, const double* x, const doub
   const spring_kernels::Springs local{i, j, k, kd, l0};
   const auto at = [](double* a, std::size_t e) { return a == nullptr ? nullptr : a + e; };
   over_chunk(
-      0, count, nullptr,
-      [&](std::size_t e, double*) {
-        blocks_of<LaneOps>(local, x, v, clamp, damper, e, at(K, e), at(D, e));
-      },
-      [&](std::size_t e, double*) {
+      0, count,
+      [&](std::size_t e) { blocks_of<LaneOps>(local, x, v, clamp, damper, e, at(K, e), at(D, e)); },
+      [&](std::size_t e) {
         blocks_of<ScalarOps>(local, x, v, clamp, damper, e, at(K, e), at(D, e));
       });
 }

@@ -173,21 +173,12 @@ bool SpringNetwork::parallel() const {
   return kernel_threads() > 1 && kernel_springs_.i.size() >= kParallelSprings;
 }
 
-template <class Compute, class Apply>
-void SpringNetwork::for_each_spring(const Compute& compute, const Apply& apply) const {
-  const std::int32_t* is = kernel_springs_.i.data();
-  const std::int32_t* js = kernel_springs_.j.data();
+template <class Compute, class Accumulate, class Apply>
+void SpringNetwork::for_each_spring(const Compute& compute, const Accumulate& accumulate,
+                                    const Apply& apply) const {
   const std::size_t springs = kernel_springs_.i.size();
   if (!parallel()) {
-    double out[kResult * kChunk];
-    for (std::size_t b = 0; b < springs; b += kChunk) {
-      const std::size_t e = std::min(b + kChunk, springs);
-      compute(b, e, out);
-      for (std::size_t s = b; s < e; ++s) {
-        apply(is[s], s, out + kResult * (s - b), false);
-        apply(js[s], s, out + kResult * (s - b), true);
-      }
-    }
+    accumulate(std::size_t{0}, springs);
     return;
   }
   [[maybe_unused]] const int threads = kernel_threads();
@@ -231,12 +222,15 @@ void SpringNetwork::eval_force(double t, CRef x, CRef v, VRef f) const {
     const double* m = d_.masses.data();
     const double g = d_.g;
     const spring_kernels::Springs springs = kernel_spring_arrays();
-    const spring_kernels::ForceChunk force_chunk = spring_kernels::chosen().force;
+    const spring_kernels::Kernels& kernels = spring_kernels::chosen();
     for_each_particle([&](Eigen::Index p) { Vec3Map(fs + 3 * p) = Vec3(0.0, 0.0, -m[p] * g); });
     for_each_spring(
         [&](std::size_t begin, std::size_t end, double* out) {
           // The notes' spring-damper force on i; the force on j is its negative.
-          force_chunk(springs, xs, vs, begin, end, out);
+          kernels.force(springs, xs, vs, begin, end, out);
+        },
+        [&](std::size_t begin, std::size_t end) {
+          kernels.force_accumulate(springs, xs, vs, begin, end, fs);
         },
         [&](std::int32_t p, std::size_t /*s*/, const double* fi, bool j_side) {
           add_to_particle(fs + 3 * p, fi, j_side);
@@ -356,14 +350,17 @@ void SpringNetwork::apply_stiffness(double t, CRef x, CRef v, Stiffness kind, CR
     const double* ps = p.data();
     double* os = out.data();
     const spring_kernels::Springs springs = kernel_spring_arrays();
-    const spring_kernels::ProductChunk product_chunk = spring_kernels::chosen().product;
+    const spring_kernels::Kernels& kernels = spring_kernels::chosen();
     const bool clamp = kind == Stiffness::spring_definite;
     const bool damper = kind == Stiffness::exact;
     for_each_particle([&](Eigen::Index q) { Vec3Map(os + 3 * q).setZero(); });
     for_each_spring(
         [&](std::size_t begin, std::size_t end, double* out) {
           // K_ii p_i + K_ij p_j = B (p_j - p_i) on i, and the negative on j.
-          product_chunk(springs, xs, vs, ps, clamp, damper, begin, end, out);
+          kernels.product(springs, xs, vs, ps, clamp, damper, begin, end, out);
+        },
+        [&](std::size_t begin, std::size_t end) {
+          kernels.product_accumulate(springs, xs, vs, ps, clamp, damper, begin, end, os);
         },
         [&](std::int32_t q, std::size_t /*s*/, const double* d, bool j_side) {
           add_to_particle(os + 3 * q, d, j_side);

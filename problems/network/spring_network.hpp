@@ -34,18 +34,18 @@
 // quantities computed once from one square root and one division (r = d / L as d * (1 / L)).
 // The per-spring arithmetic (spring_kernels.hpp) runs several springs per register: two with
 // SSE2, four with AVX2 where the processor has it (chosen at run time, bitwise the same
-// results). The force and the product compute the springs in chunks of 64; on one thread a
-// spring's result then goes straight to its two particles, on more threads (above a size
-// threshold) every spring's result is written per spring and every particle sums those of its
-// incident springs in increasing spring order (owner computes). The assembly always runs
-// owner-computes by block columns (the storage order of K and D): particle p computes its
-// incident springs' blocks (up to 64 at a time, several per register), writes them into its
-// column and its diagonal block once, so K and D are written front to back without zeroing
-// first. Either way every particle receives the same contributions in the same order, so the
-// results are bitwise identical on any number of threads (given the same per-spring arithmetic
-// in every loop: no FMA contraction, which the kernels' files are compiled without). One thread
-// runs the kernels of one network at a time: the per-spring buffer is the network's own.
-// Particle forces are evaluated after the kernels, on one thread.
+// results). On one thread the force and the product add each spring's result to its two
+// particles straight from the registers, spring after spring; on more threads (above a size
+// threshold) every spring's result is written per spring, in chunks of 64, and every particle
+// sums those of its incident springs in increasing spring order (owner computes). The assembly
+// always runs owner-computes by block columns (the storage order of K and D): particle p
+// computes its incident springs' blocks (up to 64 at a time, several per register), writes them
+// into its column and its diagonal block once, so K and D are written front to back without
+// zeroing first. Either way every particle receives the same contributions in the same order,
+// so the results are bitwise identical on any number of threads (given the same per-spring
+// arithmetic in every loop: no FMA contraction, which the kernels' files are compiled without).
+// One thread runs the kernels of one network at a time: the per-spring buffer is the network's
+// own. Particle forces are evaluated after the kernels, on one thread.
 #pragma once
 
 #include <cstdint>
@@ -150,12 +150,14 @@ class SpringNetwork : public MechanicalProblem {
     std::vector<double> k, kd, l0;
   };
   // compute(begin, end, out) writes springs [begin, end)'s 3 numbers each (a stride of
-  // kResult, spring_kernels.hpp); apply(p, s, in,
-  // j_side) adds spring s's to particle p (j_side: p is its j). On one thread chunk by chunk,
-  // on more all springs into scratch_ and then every particle over its incident springs in
-  // order (see the header comment).
-  template <class Compute, class Apply>
-  void for_each_spring(const Compute& compute, const Apply& apply) const;
+  // kResult, spring_kernels.hpp); accumulate(begin, end) adds each of them to its particles in
+  // spring order; apply(p, s, in, j_side) adds spring s's to particle p (j_side: p is its j).
+  // On one thread accumulate() over all springs, on more compute() of all springs into
+  // scratch_ and then every particle's apply() over its incident springs in order (see the
+  // header comment).
+  template <class Compute, class Accumulate, class Apply>
+  void for_each_spring(const Compute& compute, const Accumulate& accumulate,
+                       const Apply& apply) const;
   // body(p) for every particle p, split between threads.
   template <class Body>
   void for_each_particle(const Body& body) const;
