@@ -4,12 +4,14 @@
 // within a register); on one thread and, for the cloth at n = 64 (above the kernels' serial
 // threshold), on two threads against the baseline on one. Skipped where the processor has no
 // AVX2 (then only the baseline exists). And the assembly's refill does not misfill a matrix
-// whose pattern differs from the network's only in its row indices.
+// whose pattern differs from the network's only in its row indices, and a refill of a matrix
+// that holds the pattern overwrites every value with the bits of a fresh assembly.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstring>
 #include <memory>
+#include <numbers>
 
 #include "odestudy/problems/cloth/cloth.hpp"
 #include "odestudy/problems/network/spring_kernels.hpp"
@@ -169,6 +171,59 @@ TEST(SpringKernels, RefillRebuildsAMatrixWithOtherRowsInTheSameColumns) {
         expect_same_bits(refilled->valuePtr(), fresh->valuePtr(), fresh->nonZeros(), "values");
       }
     }
+}
+
+// A hub particle joined to 70 others on a circle (more springs than a chunk of the assembly's
+// blocks, so its column takes two), each of those also to its next.
+std::unique_ptr<SpringNetwork> star() {
+  constexpr int rim = 70;
+  NetworkDescription d;
+  d.name = "star";
+  d.masses = Vec::Constant(rim + 1, 0.1);
+  d.rest_positions = Vec::Zero(3 * (rim + 1));
+  d.groups = {"springs"};
+  for (int q = 1; q <= rim; ++q) {
+    const double angle = 2.0 * std::numbers::pi * q / rim;
+    d.rest_positions.segment<3>(3 * q) = Vec3(std::cos(angle), std::sin(angle), 0.0);
+  }
+  for (int q = 1; q <= rim; ++q) {
+    const int next = q % rim + 1;
+    const double chord =
+        (d.rest_positions.segment<3>(3 * next) - d.rest_positions.segment<3>(3 * q)).norm();
+    d.springs.push_back({0, q, Spring{100.0, 0.5, 1.0}, 0});
+    d.springs.push_back({q, next, Spring{50.0, 0.25, chord}, 0});
+  }
+  return std::make_unique<SpringNetwork>(Parameters(cloth_parameters()), std::move(d));
+}
+
+// A refill of K and D that hold the pattern already (the path that overwrites every value
+// without zeroing first) gives bitwise the values of an assembly into empty matrices (zeroed,
+// then added to): a stale value (NaN) left anywhere would show. On one thread
+// and on two for the cloth above the serial threshold, for every stiffness kind.
+TEST(SpringKernels, RefillOverwritesEveryValueWithTheBitsOfAFreshAssembly) {
+  const Cloth large(cloth_with(64));
+  const SoftBody body{Parameters(softbody_parameters())};
+  const std::unique_ptr<SpringNetwork> hub = star();
+  const std::pair<const SpringNetwork*, int> cases[] = {
+      {&large, 1}, {&large, 2}, {&body, 1}, {hub.get(), 1}};
+  for (const auto& [net, threads] : cases) {
+    SCOPED_TRACE(::testing::Message() << net->name() << " on " << threads << " threads");
+    const State s(*net);
+    for (Stiffness kind : kKinds) {
+      SCOPED_TRACE(static_cast<int>(kind));
+      SpMat K, D;
+      net->force_jacobians(0.0, s.x, s.v, &K, &D, kind);
+      SpMat K_stale = K, D_stale = D;
+      K_stale.coeffs().setConstant(NAN);
+      D_stale.coeffs().setConstant(NAN);
+      const ScopedKernelThreads scope(threads);
+      net->force_jacobians(0.0, s.x, s.v, &K_stale, &D_stale, kind);
+      for (const auto& [refilled, fresh] : {std::pair{&K_stale, &K}, std::pair{&D_stale, &D}}) {
+        ASSERT_EQ(refilled->nonZeros(), fresh->nonZeros());
+        expect_same_bits(refilled->valuePtr(), fresh->valuePtr(), fresh->nonZeros(), "values");
+      }
+    }
+  }
 }
 
 TEST(SpringKernels, BaselineIsAlwaysAvailable) {
