@@ -79,7 +79,6 @@ void update_direction(double beta, CRef z, VRef p);
 // Scratch vectors of preconditioned_cg, sized once.
 struct CgWorkspace {
   Vec r, z, p, Ap;
-  ThreadChoice threads;  // of the iterations, chosen by timing them (parallel.hpp)
   void resize(Eigen::Index n) {
     r.resize(n);
     z.resize(n);
@@ -142,7 +141,8 @@ CgResult preconditioned_cg_with(const ApplyA& apply_A, const ApplyP& apply_P, CR
   };
   while (result.iterations < max_iterations) {
     std::optional<CgResult::Outcome> outcome;
-    with_chosen_threads(w.threads, [&] { outcome = iterate(); });
+    with_chosen_threads(TimedKernel::cg_iteration, static_cast<std::size_t>(b.size()),
+                        [&] { outcome = iterate(); });
     if (outcome) return finish(*outcome);
   }
   return finish(CgResult::Outcome::max_iterations);

@@ -4,7 +4,9 @@
 // that choice follows its timings (injected, so that nothing here depends on the machine).
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <set>
+#include <string>
 #include <vector>
 
 #include "odestudy/integrators/linearized_implicit.hpp"
@@ -18,7 +20,7 @@ namespace {
 struct Scene {
   Cloth cloth;
   Vec x, v, p;
-  explicit Scene(const std::string& extra) : cloth(parameters(extra)) {
+  explicit Scene(const std::string& extra, int size = 64) : cloth(parameters(extra, size)) {
     const Eigen::Index n = cloth.dofs();
     x = cloth.rest_positions();
     v.resize(n);
@@ -29,9 +31,9 @@ struct Scene {
       p[k] = std::sin(0.11 * static_cast<double>(k));
     }
   }
-  static Parameters parameters(const std::string& extra) {
+  static Parameters parameters(const std::string& extra, int n) {
     Parameters q(cloth_parameters());
-    q.set("n", "64");
+    q.set("n", std::to_string(n));
     if (!extra.empty()) {
       const auto [name, value] = split_assignment(extra);
       q.set(name, value);
@@ -64,7 +66,11 @@ bool identical(const Vec& a, const Vec& b) {
 }
 
 constexpr long kFirst = ThreadChoice::kFirstInterval;
+constexpr long kLongest = ThreadChoice::kLongestInterval;
 constexpr long kWindow = ThreadChoice::kWindow;
+// The most calls a choice fed calls of at least kWindowSeconds each takes to switch: the
+// longest stay after a comparison of 2 kWindow calls, and the next comparison.
+constexpr long kMostCallsToSwitch = (kLongest + 1) * 2 * kWindow;
 
 // A clock that advances by the cost the test gives the current thread count, counting the
 // calls on each count: with_chosen_threads reads it before and after every call.
@@ -126,30 +132,35 @@ TEST(ClothParallel, ConjugateGradientsOnTwoThreadsGiveBitwiseTheSerialSolve) {
   };
   Vec serial, parallel;
   const CgResult one = solve(1, serial);
-  const CgResult two = solve(2, parallel);
   ASSERT_EQ(one.outcome, CgResult::Outcome::converged);
-  EXPECT_EQ(one.iterations, two.iterations);
-  EXPECT_TRUE(identical(serial, parallel));
-  // Solves in one workspace while its choice of the iterations' thread count is forced to one
-  // thread and back, through the injected clock.
+  // Solves, each in a new workspace, while the iterations' shared choice of the thread count
+  // (one for every CG of n unknowns) is forced to one thread and back through the injected
+  // clock; before any solve on two threads with the real clock, so that the choice starts
+  // fresh.
   set_kernel_clock(FakeClock::read);
   set_kernel_threads(2);
-  CgWorkspace w;
-  w.resize(n);
-  FakeClock::reads[1] = FakeClock::reads[2] = 0;
+  SharedThreadChoice& choice = shared_thread_choice(TimedKernel::cg_iteration, n, 2);
   for (const double one_thread_cost : {0.5, 2.0, 0.5}) {
     FakeClock::cost[1] = one_thread_cost;
-    for (int k = 0; k < 4; ++k) {
+    const bool narrow = one_thread_cost < 1.0;
+    long calls = 0;
+    while (choice.state().narrow() != narrow && calls < kMostCallsToSwitch) {
+      CgWorkspace w;
+      w.resize(n);
       Vec x(n);
       const CgResult r = preconditioned_cg([&](CRef q, VRef out) { symmetric_product(A, q, out); },
                                            inverse_diagonal, b, x, 1e-10, 1000, w);
       EXPECT_EQ(r.iterations, one.iterations);
       EXPECT_TRUE(identical(serial, x));
+      calls += r.iterations;
     }
-    EXPECT_EQ(w.threads.narrow(), one_thread_cost < 1.0);
+    EXPECT_EQ(choice.state().narrow(), narrow);
   }
   set_kernel_threads(1);
   set_kernel_clock(nullptr);
+  const CgResult two = solve(2, parallel);
+  EXPECT_EQ(one.iterations, two.iterations);
+  EXPECT_TRUE(identical(serial, parallel));
 
   // The recursive residual's bound holds for the true one too, up to round-off growth.
   EXPECT_LT((b - A * serial).norm(), 1e-9 * b.norm());
@@ -161,7 +172,7 @@ std::vector<int> feed(ThreadChoice& choice, long calls, const Seconds& seconds) 
   std::vector<int> counts;
   for (long c = 0; c < calls; ++c) {
     counts.push_back(choice.next(2));
-    choice.record(seconds(counts.back()));
+    choice.record(counts.back(), seconds(counts.back()));
   }
   return counts;
 }
@@ -175,70 +186,137 @@ std::vector<int> joined(std::vector<int> a, const std::vector<int>& b) {
   return a;
 }
 
-TEST(ThreadChoice, KeepsTheFasterCountAndProbesTheOtherAtDoublingIntervals) {
+// `pairs` times first, second.
+std::vector<int> alternating(int first, int second, long pairs) {
+  std::vector<int> counts;
+  for (long k = 0; k < pairs; ++k) {
+    counts.push_back(first);
+    counts.push_back(second);
+  }
+  return counts;
+}
+
+TEST(ThreadChoice, StartsByAlternatingThenStaysOnTheFasterForDoublingIntervals) {
   ThreadChoice choice;
+  EXPECT_TRUE(choice.comparing());
   const auto two_faster = [](int threads) { return threads == 2 ? 1.0 : 1.5; };
-  // kFirst calls on 2 threads, kWindow on 1, then 2 kFirst on 2 and kWindow on 1.
-  EXPECT_EQ(feed(choice, kFirst + kWindow + 2 * kFirst + kWindow, two_faster),
-            joined(joined(repeated(2, kFirst), repeated(1, kWindow)),
-                   joined(repeated(2, 2 * kFirst), repeated(1, kWindow))));
+  // The comparison alternates kWindow pairs, 2 threads first; the count stays for 2 kFirst
+  // comparisons' lengths, then the next comparison, then 4 kFirst.
+  const long compared = 2 * kWindow;
+  EXPECT_EQ(feed(choice, compared + 2 * kFirst * compared + compared, two_faster),
+            joined(joined(alternating(2, 1, kWindow), repeated(2, 2 * kFirst * compared)),
+                   alternating(2, 1, kWindow)));
   EXPECT_FALSE(choice.narrow());
   EXPECT_EQ(choice.interval(), 4 * kFirst);
-  for (int probe = 0; probe < 20; ++probe) feed(choice, choice.interval() + kWindow, two_faster);
-  EXPECT_EQ(choice.interval(), ThreadChoice::kLongestInterval);
+  for (int probe = 0; probe < 20; ++probe)
+    feed(choice, (choice.interval() + 1) * compared, two_faster);
+  EXPECT_EQ(choice.interval(), kLongest);
 }
 
 TEST(ThreadChoice, FallsBackToOneThreadWhenItIsFasterAndReturnsWhenTwoAreAgain) {
   ThreadChoice choice;
-  feed(choice, 3 * kFirst, [](int) { return 1.0; });  // a tie keeps 2 threads
-  ASSERT_FALSE(choice.narrow());
+  const long compared = 2 * kWindow;
   const auto one_faster = [](int threads) { return threads == 1 ? 1.0 : 4.0; };
-  // 2 kFirst - kWindow calls into the doubled interval: its last kWindow and the probe's
-  // kWindow switch, and the interval starts again.
-  feed(choice, 2 * kWindow, one_faster);
+  // The first comparison switches, and the interval starts again.
+  EXPECT_EQ(feed(choice, compared, one_faster), alternating(2, 1, kWindow));
   EXPECT_TRUE(choice.narrow());
   EXPECT_EQ(choice.interval(), kFirst);
-  // Now on 1 thread, probing 2.
-  EXPECT_EQ(feed(choice, kFirst + kWindow, one_faster),
-            joined(repeated(1, kFirst), repeated(2, kWindow)));
+  // Now on 1 thread, comparing with 2, 1 thread first.
+  EXPECT_EQ(feed(choice, kFirst * compared + compared, one_faster),
+            joined(repeated(1, kFirst * compared), alternating(1, 2, kWindow)));
   EXPECT_TRUE(choice.narrow());
   const auto two_faster = [](int threads) { return threads == 2 ? 1.0 : 1.5; };
-  EXPECT_EQ(feed(choice, 2 * kFirst + kWindow, two_faster),
-            joined(repeated(1, 2 * kFirst), repeated(2, kWindow)));
+  EXPECT_EQ(feed(choice, 2 * kFirst * compared + compared, two_faster),
+            joined(repeated(1, 2 * kFirst * compared), alternating(1, 2, kWindow)));
   EXPECT_FALSE(choice.narrow());
   EXPECT_EQ(choice.interval(), kFirst);
 }
 
-// The probe compares the total of its kWindow calls with the last kWindow calls before it:
-// one slow call (a descheduled thread) counts fully.
+TEST(ThreadChoice, TiesKeepTheCount) {
+  ThreadChoice choice;
+  feed(choice, 2 * kWindow, [](int) { return 1.0; });
+  EXPECT_FALSE(choice.narrow());
+  EXPECT_FALSE(choice.comparing());
+}
+
+// Short calls: the comparison goes on until each count has run kWindowSeconds.
+TEST(ThreadChoice, ComparesAtLeastTheWindowsDurationOnEachCount) {
+  ThreadChoice choice;
+  const double call = 0x1p-13;  // 122 us, exact in binary: the sums are exact
+  const long pairs = static_cast<long>(std::ceil(ThreadChoice::kWindowSeconds / call));
+  ASSERT_GT(pairs, kWindow);
+  const auto one_faster = [&](int threads) { return threads == 1 ? call : 2 * call; };
+  EXPECT_EQ(feed(choice, 2 * pairs - 1, one_faster), joined(alternating(2, 1, pairs - 1), {2}));
+  EXPECT_TRUE(choice.comparing());
+  EXPECT_FALSE(choice.narrow());
+  feed(choice, 1, one_faster);
+  EXPECT_FALSE(choice.comparing());
+  EXPECT_TRUE(choice.narrow());
+}
+
+// The comparison's totals count one slow call (a descheduled thread) fully.
 TEST(ThreadChoice, ComparesTotalsOfTheWindows) {
   ThreadChoice choice;
-  long call = 0;
-  feed(choice, kFirst + kWindow, [&](int threads) {
-    ++call;
+  long wide_calls = 0;
+  feed(choice, 2 * kWindow, [&](int threads) {
     if (threads == 1) return 1.2;
-    return call == kFirst ? 1.0 + kWindow : 1.0;  // one stalled call among the last kWindow
+    return ++wide_calls == kWindow ? 1.0 + kWindow : 1.0;  // one stalled call among kWindow
   });
   EXPECT_TRUE(choice.narrow());
 }
 
+// Networks of one spring count share each kernel's choice: a new cloth of a size whose force
+// has chosen one thread starts on one thread; a cloth of another size starts on two (its own
+// comparison, the wider count first). Sizes no other test here uses.
+TEST(ClothParallel, NetworksOfOneSizeShareTheChoice) {
+  set_kernel_clock(FakeClock::read);
+  set_kernel_threads(2);
+  FakeClock::cost[1] = 0.5;
+  const Scene first("", 56);
+  Vec f(first.cloth.dofs());
+  SharedThreadChoice& choice =
+      shared_thread_choice(TimedKernel::force, first.cloth.springs().size(), 2);
+  ASSERT_TRUE(choice.state().comparing());
+  for (long call = 0; call < 2 * kWindow; ++call) first.cloth.force(0.0, first.x, first.v, f);
+  EXPECT_TRUE(choice.state().narrow());
+  auto first_call_threads = [](const Scene& s) {
+    const long before[3] = {FakeClock::reads[0], FakeClock::reads[1], FakeClock::reads[2]};
+    Vec g(s.cloth.dofs());
+    s.cloth.force(0.0, s.x, s.v, g);
+    return FakeClock::reads[1] > before[1] ? 1 : FakeClock::reads[2] > before[2] ? 2 : 0;
+  };
+  EXPECT_EQ(first_call_threads(Scene("", 56)), 1);
+  EXPECT_EQ(first_call_threads(Scene("", 48)), 2);
+  set_kernel_threads(1);
+  set_kernel_clock(nullptr);
+}
+
 // Every call of each kernel, on 2 threads, while its choice is forced to one thread and back
-// (by the injected clock), gives bitwise the serial result.
+// (by the injected clock), gives bitwise the serial result. A size no other test here uses, so
+// that the shared choices start fresh.
 TEST(ClothParallel, KernelsGiveBitwiseTheSerialResultsAcrossTheTimedSwitch) {
-  const Scene s("anchor_ks=10");
+  const Scene s("anchor_ks=10", 72);
   const Outputs serial = evaluate(s, 1);
   set_kernel_clock(FakeClock::read);
   set_kernel_threads(2);
-  FakeClock::reads[1] = FakeClock::reads[2] = 0;
+  const std::size_t springs = s.cloth.springs().size();
+  SharedThreadChoice* choices[] = {
+      &shared_thread_choice(TimedKernel::force, springs, 2),
+      &shared_thread_choice(TimedKernel::jacobians, springs, 2),
+      &shared_thread_choice(TimedKernel::stiffness_product, springs, 2)};
   Outputs o;
   o.f.resize(s.cloth.dofs());
   o.kp.resize(s.cloth.dofs());
   int mismatches = 0;
-  long two_threads_before_phase = 0;
   for (int phase = 0; phase < 2; ++phase) {
     FakeClock::cost[1] = phase == 0 ? 0.5 : 2.0;  // one thread faster, then slower
-    two_threads_before_phase = FakeClock::reads[2];
-    for (long call = 0; call < 3 * (kFirst + kWindow); ++call) {
+    const bool narrow = phase == 0;
+    auto chosen = [&] {
+      int count = 0;
+      for (SharedThreadChoice* c : choices) count += c->state().narrow() == narrow;
+      return count;
+    };
+    for (long call = 0; chosen() < 3 && call < kMostCallsToSwitch; ++call) {
       s.cloth.force(0.0, s.x, s.v, o.f);
       s.cloth.force_jacobians(0.0, s.x, s.v, &o.K, &o.D, Stiffness::exact);
       s.cloth.apply_stiffness(0.0, s.x, s.v, Stiffness::spring_definite, s.p, o.kp);
@@ -248,14 +326,11 @@ TEST(ClothParallel, KernelsGiveBitwiseTheSerialResultsAcrossTheTimedSwitch) {
                     !identical(Eigen::Map<const Vec>(serial.D.valuePtr(), serial.D.nonZeros()),
                                Eigen::Map<const Vec>(o.D.valuePtr(), o.D.nonZeros()));
     }
+    EXPECT_EQ(chosen(), 3) << "phase " << phase;
   }
   set_kernel_threads(1);
   set_kernel_clock(nullptr);
   EXPECT_EQ(mismatches, 0);
-  // Each of the 3 kernels reads the clock twice a call. The switch to one thread happened, and
-  // the one back: the last phase ran more calls on 2 threads than its probes of kWindow calls.
-  EXPECT_GT(FakeClock::reads[1], 3 * 2 * kFirst);
-  EXPECT_GT(FakeClock::reads[2] - two_threads_before_phase, 3 * 2 * kWindow);
 }
 
 TEST(ClothParallel, ThreadCountIsOptInAndClamped) {

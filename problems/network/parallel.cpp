@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdlib>
+#include <map>
+#include <tuple>
 
 #if defined(__linux__)
 #include <unistd.h>
@@ -48,25 +50,54 @@ int kernel_threads() {
 }
 
 int ThreadChoice::next(int most) const {
-  return narrow_ != probing() ? 1 : most;
+  const bool other = staying_ == 0 && calls_[1] < calls_[0];  // alternate, the chosen first
+  return narrow_ != other ? 1 : most;
 }
 
-void ThreadChoice::record(double seconds) {
-  ++calls_;
-  if (calls_ <= interval_) {
-    if (calls_ > interval_ - kWindow) chosen_time_ += seconds;
+void ThreadChoice::record(int threads, double seconds) {
+  if (staying_ > 0) {
+    --staying_;
     return;
   }
-  probe_time_ += seconds;
-  if (calls_ < interval_ + kWindow) return;
-  if (probe_time_ < chosen_time_) {
+  const int k = (threads == 1) != narrow_ ? 1 : 0;
+  ++calls_[k];
+  seconds_[k] += seconds;
+  if (calls_[0] != calls_[1] || calls_[0] < kWindow || seconds_[0] < kWindowSeconds ||
+      seconds_[1] < kWindowSeconds)
+    return;
+  // As many calls on each: the totals compare the means.
+  const bool other_faster = seconds_[1] < seconds_[0];
+  if (other_faster) {
     narrow_ = !narrow_;
     interval_ = kFirstInterval;
   } else {
     interval_ = std::min(2 * interval_, kLongestInterval);
   }
-  calls_ = 0;
-  chosen_time_ = probe_time_ = 0.0;
+  staying_ = interval_ * (calls_[0] + calls_[1]);
+  calls_[0] = calls_[1] = 0;
+  seconds_[0] = seconds_[1] = 0.0;
+}
+
+int SharedThreadChoice::next(int most) {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  return choice_.next(most);
+}
+
+void SharedThreadChoice::record(int threads, double seconds) {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  choice_.record(threads, seconds);
+}
+
+ThreadChoice SharedThreadChoice::state() {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  return choice_;
+}
+
+SharedThreadChoice& shared_thread_choice(TimedKernel kernel, std::size_t size, int most) {
+  static std::mutex mutex;
+  static std::map<std::tuple<TimedKernel, std::size_t, int>, SharedThreadChoice> choices;
+  const std::lock_guard<std::mutex> lock(mutex);
+  return choices.try_emplace({kernel, size, most}).first->second;  // map nodes stay in place
 }
 
 ScopedKernelThreads::ScopedKernelThreads(int count) : saved_(threads()) {

@@ -5,6 +5,9 @@
 // (ThreadChoice below): on a machine whose cores are busy a kernel falls back to one thread.
 #pragma once
 
+#include <cstddef>
+#include <mutex>
+
 namespace odestudy {
 
 int kernel_threads();
@@ -27,37 +30,66 @@ void use_passive_waiting(char** argv);
 // microseconds against a scheduler slice of milliseconds, so on a machine whose cores are busy
 // a descheduled thread holding its share stalls the whole call (measured, bench_kernels with a
 // busy loop on every core: 2 threads up to 4.4 times slower than 1). The results are bitwise
-// the same on any thread count, so a kernel may switch freely: it runs on kernel_threads(),
-// and every interval calls it runs kWindow calls on the other count (one thread, or back to
-// kernel_threads()) and keeps the count whose kWindow calls took less time in total (the mean
-// is what a run pays; a descheduled call counts fully). The interval starts at kFirstInterval
-// and doubles up to kLongestInterval while the count stays, so that on a quiet machine the
-// probes of the slower count cost at most kWindow / kLongestInterval of its extra time; a
-// switch starts the interval again, so that a load that comes or goes is followed within
-// kFirstInterval calls at best, a few kLongestInterval at worst.
-// Not for concurrent calls of one kernel (like the kernels' own scratch buffers).
+// the same on any thread count, so a kernel may switch freely. A comparison alternates the
+// calls between the chosen count and the other (one thread, or kernel_threads()), the chosen
+// first, so that both see the same load, until each has run at least kWindow calls and
+// kWindowSeconds (several scheduler slices, so that a descheduling is sampled at its rate, not
+// by luck); the count with the lower mean time a call is kept (the mean is what a run pays; a
+// descheduled call counts fully; a tie keeps the count). A comparison that keeps the count
+// doubles the interval (up to kLongestInterval), one that switches sets it to kFirstInterval;
+// then the chosen count runs alone for interval() times as many calls as the comparison had.
+// On a quiet machine the slower count's calls are thus at most 1 / (2 (kLongestInterval + 1))
+// of all, and a load that comes or goes is followed within a few comparisons' lengths at best,
+// a few kLongestInterval at worst. The first calls are a comparison, starting on
+// kernel_threads().
+// One ThreadChoice is not for concurrent use; SharedThreadChoice below is.
 class ThreadChoice {
  public:
   static constexpr int kWindow = 4;
-  static constexpr long kFirstInterval = 32;
-  static constexpr long kLongestInterval = 1024;
+  static constexpr double kWindowSeconds = 4e-3;
+  static constexpr long kFirstInterval = 4;
+  static constexpr long kLongestInterval = 128;
 
   // The thread count of the next call when at most `most` are allowed.
   int next(int most) const;
-  // The duration of the call just made with next(most) threads.
-  void record(double seconds);
+  // The duration of a call made on `threads` threads (a count next() gave).
+  void record(int threads, double seconds);
 
   bool narrow() const { return narrow_; }  // one thread chosen over kernel_threads()
   long interval() const { return interval_; }
+  bool comparing() const { return staying_ == 0; }
 
  private:
-  bool probing() const { return calls_ >= interval_; }
   bool narrow_ = false;
   long interval_ = kFirstInterval;
-  long calls_ = 0;            // since the last probe; the probe's calls counted beyond interval_
-  double chosen_time_ = 0.0;  // the last kWindow calls before the probe
-  double probe_time_ = 0.0;
+  long staying_ = 0;  // calls left on the chosen count alone; 0 while comparing
+  // The comparison's calls and seconds, [0] on the chosen count, [1] on the other.
+  long calls_[2] = {0, 0};
+  double seconds_[2] = {0.0, 0.0};
 };
+
+// The kernels timed by with_chosen_threads; a choice is shared by the calls of one kind on work
+// of one size in the process (spring count, unknowns), whatever network or solver makes them.
+enum class TimedKernel { force, jacobians, stiffness_product, cg_iteration };
+
+// A ThreadChoice behind a mutex: every network and CG workspace of one kind and size uses the
+// same one, so that a new cloth of a size already run (a benchmark repetition, a session of the
+// live server, the next run of a sweep) starts from what the earlier ones measured instead of
+// a new comparison.
+class SharedThreadChoice {
+ public:
+  int next(int most);
+  void record(int threads, double seconds);
+  ThreadChoice state();
+
+ private:
+  std::mutex mutex_;
+  ThreadChoice choice_;
+};
+
+// The process's choice for `kernel` on work of `size` with at most `most` threads (created on
+// first use, kept for the process's life: a run meets a few sizes).
+SharedThreadChoice& shared_thread_choice(TimedKernel kernel, std::size_t size, int most);
 
 // Sets kernel_threads() (and Eigen's count) to `threads` for its lifetime, then restores it.
 class ScopedKernelThreads {
@@ -77,19 +109,22 @@ using KernelClock = double (*)();
 void set_kernel_clock(KernelClock clock);
 double kernel_clock();
 
-// Runs call() on the thread count `choice` gives, kernel_threads() seeing that count inside,
-// and records its duration. Nothing is timed on one allowed thread.
+// Runs call() on the thread count that the shared choice of (kernel, size) gives,
+// kernel_threads() seeing that count inside, and records its duration. Nothing is timed on one
+// allowed thread.
 template <class Call>
-void with_chosen_threads(ThreadChoice& choice, const Call& call) {
+void with_chosen_threads(TimedKernel kernel, std::size_t size, const Call& call) {
   const int most = kernel_threads();
   if (most == 1) {
     call();
     return;
   }
-  const ScopedKernelThreads scope(choice.next(most));
+  SharedThreadChoice& choice = shared_thread_choice(kernel, size, most);
+  const int threads = choice.next(most);
+  const ScopedKernelThreads scope(threads);
   const double start = kernel_clock();
   call();
-  choice.record(kernel_clock() - start);
+  choice.record(threads, kernel_clock() - start);
 }
 
 }  // namespace odestudy

@@ -224,7 +224,7 @@ void SpringNetwork::for_each_particle(const Body& body) const {
 }
 
 void SpringNetwork::eval_force(double t, CRef x, CRef v, VRef f) const {
-  with_chosen_threads(force_threads_, [&] {
+  with_chosen_threads(TimedKernel::force, kernel_springs_.i.size(), [&] {
     const double* xs = x.data();
     const double* vs = v.data();
     double* fs = f.data();
@@ -273,7 +273,7 @@ bool SpringNetwork::particle_stiffness(Eigen::Index p, CRef x, Stiffness kind, M
 
 void SpringNetwork::eval_force_jacobians(double t, CRef x, CRef v, SpMat* K, SpMat* D,
                                          Stiffness kind) const {
-  with_chosen_threads(jacobian_threads_, [&] {
+  with_chosen_threads(TimedKernel::jacobians, kernel_springs_.i.size(), [&] {
     const double* xs = x.data();
     const double* vs = v.data();
     const KernelSprings& ks = kernel_springs_;
@@ -350,7 +350,7 @@ void SpringNetwork::eval_force_jacobians(double t, CRef x, CRef v, SpMat* K, SpM
 
 void SpringNetwork::apply_stiffness(double t, CRef x, CRef v, Stiffness kind, CRef p,
                                     VRef out) const {
-  with_chosen_threads(product_threads_, [&] {
+  with_chosen_threads(TimedKernel::stiffness_product, kernel_springs_.i.size(), [&] {
     const double* xs = x.data();
     const double* vs = v.data();
     const double* ps = p.data();

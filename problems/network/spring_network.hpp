@@ -185,9 +185,6 @@ class SpringNetwork : public MechanicalProblem {
   // each as 2 s + (p is its j).
   std::vector<std::size_t> incident_begin_;
   std::vector<std::uint32_t> incident_;
-  // The thread counts of the force, the Jacobian assembly and the stiffness product, each
-  // chosen by timing (parallel.hpp).
-  mutable ThreadChoice force_threads_, jacobian_threads_, product_threads_;
   // kResult per spring (spring_kernels.hpp): the parallel force and product.
   mutable std::vector<double> scratch_;
   BlockPattern pattern_;
