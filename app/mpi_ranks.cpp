@@ -27,9 +27,12 @@
 #include <algorithm>
 #include <condition_variable>
 #include <cstdint>
+#include <cstdlib>
+#include <deque>
 #include <list>
 #include <memory>
 #include <mutex>
+#include <string_view>
 #include <thread>
 
 #include "app/jobs_backend.hpp"
@@ -146,18 +149,57 @@ struct Message {
   Bytes bytes;
 };
 
-std::optional<Message> poll_message(int source) {
-  int flag = 0;
-  MPI_Status status;
-  MPI_Iprobe(source, MPI_ANY_TAG, MPI_COMM_WORLD, &flag, &status);
-  if (!flag) return std::nullopt;
-  int count = 0;
-  MPI_Get_count(&status, MPI_BYTE, &count);
-  Message m{status.MPI_SOURCE, status.MPI_TAG, Bytes(static_cast<std::size_t>(count), '\0')};
-  MPI_Recv(m.bytes.data(), count, MPI_BYTE, status.MPI_SOURCE, status.MPI_TAG, MPI_COMM_WORLD,
-           MPI_STATUS_IGNORE);
-  return m;
-}
+// Receives that never block. A message is matched (MPI_Improbe) and received into its own
+// buffer (MPI_Imrecv); it is handed out once complete, in the order of its source. A blocking
+// receive hung for good when its sender died with the message on the way: Open MPI reads a
+// large message out of the sender's memory (process_vm_readv), the read fails once the sender
+// is gone, and the receive waits for a resend that never comes. The main thread then could not
+// take mpirun's SIGTERM, and mpirun's SIGKILL ended the run without a word. Now that receive
+// stays pending, the loop goes on, and the sender is one that does not answer the roll call.
+class Inbox {
+ public:
+  explicit Inbox(int ranks) : from_(static_cast<std::size_t>(ranks)) {}
+
+  // The next complete message from `source` (MPI_ANY_SOURCE: from any rank), if any.
+  std::optional<Message> poll(int source) {
+    while (true) {
+      int flag = 0;
+      MPI_Message handle;
+      MPI_Status status;
+      MPI_Improbe(source, MPI_ANY_TAG, MPI_COMM_WORLD, &flag, &handle, &status);
+      if (!flag) break;
+      int count = 0;
+      MPI_Get_count(&status, MPI_BYTE, &count);
+      // A deque keeps its elements in place when one is added or removed at an end.
+      auto& queue = from_[static_cast<std::size_t>(status.MPI_SOURCE)];
+      queue.push_back(
+          {{status.MPI_SOURCE, status.MPI_TAG, Bytes(static_cast<std::size_t>(count), '\0')},
+           MPI_REQUEST_NULL});
+      Pending& p = queue.back();
+      MPI_Imrecv(p.message.bytes.data(), count, MPI_BYTE, &handle, &p.request);
+    }
+    const std::size_t first = source == MPI_ANY_SOURCE ? 0 : static_cast<std::size_t>(source);
+    const std::size_t last = source == MPI_ANY_SOURCE ? from_.size() : first + 1;
+    for (std::size_t r = first; r < last; ++r) {
+      auto& queue = from_[r];
+      if (queue.empty()) continue;
+      int done = 0;
+      MPI_Test(&queue.front().request, &done, MPI_STATUS_IGNORE);
+      if (!done) continue;
+      Message m = std::move(queue.front().message);
+      queue.pop_front();
+      return m;
+    }
+    return std::nullopt;
+  }
+
+ private:
+  struct Pending {
+    Message message;
+    MPI_Request request;
+  };
+  std::vector<std::deque<Pending>> from_;  // by source rank
+};
 
 // The thread that computes this rank's jobs, one at a time, with SIGINT and SIGTERM blocked
 // (the main thread takes them). Its state is shared with the thread, so that a thread still
@@ -248,6 +290,14 @@ struct RankState {
   std::string host;
 };
 
+// For the tests (tests/jobs/test_mpi.cpp): ODESTUDY_FAULT=die-after-result kills a rank other
+// than 0 (SIGKILL, as kill(1) would) right after it posted its first result, before rank 0 can
+// have received it: a rank that dies while its result is on the way. Nothing else reads it.
+bool fault_requested(std::string_view fault) {
+  const char* v = std::getenv("ODESTUDY_FAULT");
+  return v != nullptr && fault == v;
+}
+
 std::string who(int rank, const RankState& r) {
   return r.pid != 0 ? fmt::format("rank {} (pid {} on {})", rank, r.pid, r.host)
                     : fmt::format("rank {}", rank);
@@ -292,6 +342,7 @@ std::optional<Stop> MpiRanks::lead(Scheduler& s, double timeout) {
   ranks[0].host = mine.host;
   ComputeThread local(plan);
   Outbox outbox;
+  Inbox inbox(size_);
   auto running = [&] {
     std::size_t n = 0;
     for (const RankState& r : ranks) n += r.job ? 1 : 0;
@@ -316,7 +367,7 @@ std::optional<Stop> MpiRanks::lead(Scheduler& s, double timeout) {
     const auto start = Clock::now();
     while (seconds_since(start) < kRollCallSeconds &&
            std::find(answered.begin(), answered.end(), false) != answered.end()) {
-      while (auto m = poll_message(MPI_ANY_SOURCE))
+      while (auto m = inbox.poll(MPI_ANY_SOURCE))
         if (m->tag == kNote) {
           answered[static_cast<std::size_t>(m->source)] = true;
           all_signalled = all_signalled && wire::decode<int>(m->bytes) != 0;
@@ -343,7 +394,7 @@ std::optional<Stop> MpiRanks::lead(Scheduler& s, double timeout) {
         r.heard += std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(gap));
     tick = Clock::now();
     if (const int signo = pending_signal()) return roll_call(signo, 0);
-    while (auto m = poll_message(MPI_ANY_SOURCE)) {
+    while (auto m = inbox.poll(MPI_ANY_SOURCE)) {
       RankState& r = ranks[static_cast<std::size_t>(m->source)];
       r.heard = Clock::now();
       if (m->tag == kHello) {
@@ -398,8 +449,10 @@ std::optional<Stop> MpiRanks::lead(Scheduler& s, double timeout) {
 
 void MpiRanks::serve(const Plan& plan) {
   const InterruptGuard guard;
+  const bool die_after_result = fault_requested("die-after-result");
   ComputeThread compute(plan);
   Outbox outbox;
+  Inbox inbox(size_);
   outbox.send(0, kHello, wire::encode(hello_of(plan)));
   auto beat = Clock::now();
   std::optional<Clock::time_point> noted;
@@ -409,7 +462,7 @@ void MpiRanks::serve(const Plan& plan) {
       noted = Clock::now();
     }
     if (noted && seconds_since(*noted) > kOrphanSeconds) std::_Exit(128 + pending_signal());
-    while (auto m = poll_message(0)) {
+    while (auto m = inbox.poll(0)) {
       if (noted) noted = Clock::now();  // rank 0 is there: it ends the run
       if (m->tag == kJob) {
         auto job = wire::decode<JobMessage>(m->bytes);
@@ -424,13 +477,16 @@ void MpiRanks::serve(const Plan& plan) {
         // Rank 0 writes; a signal now is caught and waits, as on rank 0 (mpirun ends this rank
         // if rank 0 dies).
         while (true) {
-          while (auto r = poll_message(0))
+          while (auto r = inbox.poll(0))
             if (r->tag == kRelease) return;
           pause();
         }
       }
     }
-    if (auto r = compute.take()) outbox.send(0, kResult, wire::encode(*r));
+    if (auto r = compute.take()) {
+      outbox.send(0, kResult, wire::encode(*r));
+      if (die_after_result) ::raise(SIGKILL);
+    }
     if (seconds_since(beat) > kBeatSeconds) {
       outbox.send(0, kBeat, {});
       beat = Clock::now();

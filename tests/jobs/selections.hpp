@@ -52,14 +52,18 @@ inline const std::vector<std::string>& mpirun_environment() {
   return env;
 }
 
-// mpirun -n ranks [--oversubscribe] odestudy args.
+// mpirun -n ranks [--oversubscribe] odestudy args, with `extra` environment variables (the
+// ranks on this host inherit mpirun's environment).
 inline Outcome mpirun(int ranks, const std::string& args, bool oversubscribe = false,
-                      const std::function<bool(pid_t)>& watch = {}) {
+                      const std::function<bool(pid_t)>& watch = {},
+                      const std::vector<std::string>& extra = {}) {
   std::vector<std::string> argv = {ODESTUDY_MPIEXEC, "-n", std::to_string(ranks)};
   if (oversubscribe) argv.push_back("--oversubscribe");
   argv.push_back(ODESTUDY_CLI);
   for (std::string& w : words(args)) argv.push_back(std::move(w));
-  return run_process(argv, mpirun_environment(), 240.0, watch);
+  std::vector<std::string> env = mpirun_environment();
+  env.insert(env.end(), extra.begin(), extra.end());
+  return run_process(argv, env, 240.0, watch);
 }
 
 inline int lines(const std::string& s) {

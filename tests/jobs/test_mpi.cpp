@@ -1,9 +1,10 @@
 // The job layer under mpirun (ctest label mpi): on 2 ranks and on 3 (oversubscribed on this
 // 2-core machine) convergence, stability, energy and a part of the quick report give the
 // serial run's bytes; a rank killed while it runs a job ends the run with a line naming it and
-// the job, and leaves the previous report as it was; a job past --job-timeout ends the run; a
-// bad command line is reported once, by rank 0. mpirun runs as root here (CI) and as a user
-// elsewhere: mpirun_environment() allows both. No process outlives a test (processes.hpp).
+// the job, and leaves the previous report as it was (also when it dies with its result on the
+// way to rank 0); a job past --job-timeout ends the run; a bad command line is reported once,
+// by rank 0. mpirun runs as root here (CI) and as a user elsewhere: mpirun_environment()
+// allows both. No process outlives a test (processes.hpp).
 #include <gtest/gtest.h>
 
 #include "selections.hpp"
@@ -90,6 +91,18 @@ TEST(Mpi, SlowWholeQuickReportGivesTheSerialData) {
   expect_report_data_as_serial("report --quick --no-render", "mpi_whole_report");
 }
 
+// A run of the report's cloth part that a dead rank stopped: it failed, said that the previous
+// report in `dir` (whose files were `before`) is unchanged, and it is; then `dir` is removed.
+void expect_stopped_with_the_report_kept(const Outcome& o, const fs::path& dir,
+                                         const std::map<std::string, std::string>& before) {
+  EXPECT_NE(o.code, 0);
+  EXPECT_NE(o.err.find("is unchanged"), std::string::npos) << o.err;
+  EXPECT_TRUE(snapshot(dir) == before) << "the previous report was changed";
+  EXPECT_LT(o.seconds, 60.0);
+  EXPECT_EQ(o.leftovers, 0u);
+  fs::remove_all(dir);
+}
+
 // Rank 1 is killed once it is computing: its job thread (app/mpi_ranks.cpp) has run for 0.5 s
 // of processor time. The process's own time is no sign of it: under the sanitizers start-up
 // alone takes seconds, and a rank killed before rank 0 schedules is not this test's case.
@@ -115,20 +128,31 @@ TEST(Mpi, AKilledRankIsReportedAndThePreviousReportKept) {
                                return false;
                              });
     ASSERT_NE(victim, 0) << o.err;
-    EXPECT_NE(o.code, 0);
     inside_a_job = o.err.find("ended while running job ") != std::string::npos;
     if (inside_a_job) {
       EXPECT_NE(o.err.find("rank 1 (pid " + std::to_string(victim)), std::string::npos) << o.err;
     } else {
       EXPECT_NE(o.err.find("rank 1 ended between jobs"), std::string::npos) << o.err;
     }
-    EXPECT_NE(o.err.find("is unchanged"), std::string::npos) << o.err;
-    EXPECT_TRUE(snapshot(dir) == before) << "the previous report was changed";
-    EXPECT_LT(o.seconds, 60.0);
-    EXPECT_EQ(o.leftovers, 0u);
-    fs::remove_all(dir);
+    expect_stopped_with_the_report_kept(o, dir, before);
   }
   EXPECT_TRUE(inside_a_job) << "no kill of 4 landed inside a job";
+}
+
+// Rank 1 dies right after it posted its first result (ODESTUDY_FAULT, app/mpi_ranks.cpp),
+// before rank 0 has received it. A cloth job's result is 0.1 to 1 MB: Open MPI sends it by
+// rendezvous and rank 0 reads it out of rank 1's memory, which is gone, so that receive never
+// completes. Rank 0 must still take mpirun's SIGTERM, name rank 1 with the job whose result
+// did not arrive, and leave the previous report as it was (a blocking receive hung there and
+// mpirun's SIGKILL ended rank 0 without a word).
+TEST(Mpi, ARankDeadWithItsResultOnTheWayIsReported) {
+  const fs::path dir = previous_report("odestudy_jobs_mpi_in_transit");
+  const auto before = snapshot(dir);
+  const Outcome o = mpirun(2, "report --quick --part cloth --no-render --out " + dir.string(),
+                           false, {}, {"ODESTUDY_FAULT=die-after-result"});
+  EXPECT_NE(o.err.find("rank 1 (pid "), std::string::npos) << o.err;
+  EXPECT_NE(o.err.find("ended while running job "), std::string::npos) << o.err;
+  expect_stopped_with_the_report_kept(o, dir, before);
 }
 
 TEST(Mpi, AJobPastTheTimeoutEndsTheRun) {
