@@ -159,6 +159,22 @@ struct Message {
 class Inbox {
  public:
   explicit Inbox(int ranks) : from_(static_cast<std::size_t>(ranks)) {}
+  // A receive still posted (a message matched after the last one the loop wanted, or one from
+  // a rank that died) keeps its buffer: MPI may still write into it. No waiting here: after a
+  // rank died, rank 0 has a fraction of a second left to say so.
+  ~Inbox() {
+    for (auto& queue : from_) {
+      while (!queue.empty()) {
+        int done = 0;
+        MPI_Test(&queue.front().request, &done, MPI_STATUS_IGNORE);
+        if (!done) break;
+        queue.pop_front();
+      }
+      if (!queue.empty()) new std::deque<Pending>(std::move(queue));  // the buffers stay put
+    }
+  }
+  Inbox(const Inbox&) = delete;
+  Inbox& operator=(const Inbox&) = delete;
 
   // The next complete message from `source` (MPI_ANY_SOURCE: from any rank), if any.
   std::optional<Message> poll(int source) {
