@@ -22,23 +22,27 @@ class Rk4 final : public Integrator {
   }
   const MethodInfo& info() const override { return method(); }
   void init(const Problem& /*p*/, double /*t0*/, const Vec& y0) override {
-    for (Vec* v : {&k1_, &k2_, &k3_, &k4_, &tmp_}) v->resize(y0.size());
+    for (Vec* v : {&k_, &sum_, &tmp_}) v->resize(y0.size());
   }
+  // Four vectors live instead of six: k1 is written into sum, and each later stage's k is added
+  // to sum = k1 + 2 k2 + 2 k3 + k4 in that order (the one-expression sum's, bit for bit).
   StepStatus step(const Problem& p, double t, double h, Vec& y, StepStats& /*stats*/) override {
     const double h2 = 0.5 * h;
-    p.rhs(t, y, k1_);  // k1 = f(t, y)
-    tmp_ = y + h2 * k1_;
-    p.rhs(t + h2, tmp_, k2_);  // k2 = f(t + h/2, y + h/2 k1)
-    tmp_ = y + h2 * k2_;
-    p.rhs(t + h2, tmp_, k3_);  // k3 = f(t + h/2, y + h/2 k2)
-    tmp_ = y + h * k3_;
-    p.rhs(t + h, tmp_, k4_);  // k4 = f(t + h, y + h k3)
-    y += (h / 6.0) * (k1_ + 2.0 * k2_ + 2.0 * k3_ + k4_);
+    p.rhs(t, y, sum_);  // k1 = f(t, y), the sum's first term
+    tmp_ = y + h2 * sum_;
+    p.rhs(t + h2, tmp_, k_);  // k2 = f(t + h/2, y + h/2 k1)
+    sum_ += 2.0 * k_;
+    tmp_ = y + h2 * k_;
+    p.rhs(t + h2, tmp_, k_);  // k3 = f(t + h/2, y + h/2 k2)
+    sum_ += 2.0 * k_;
+    tmp_ = y + h * k_;
+    p.rhs(t + h, tmp_, k_);  // k4 = f(t + h, y + h k3)
+    y += (h / 6.0) * (sum_ + k_);
     return StepStatus::ok;
   }
 
  private:
-  Vec k1_, k2_, k3_, k4_, tmp_;
+  Vec k_, sum_, tmp_;
 };
 
 }  // namespace
