@@ -55,16 +55,18 @@ constexpr double kBlockFlops = 26.0;
 
 // SpringNetwork::eval_force_jacobians of K alone into a K that holds the pattern: the pattern
 // check compares K's column starts with the pattern's (2 x 4 (3N + 1)) and reads K's row
-// indices as it writes the values (4 nnz, BlockPattern::begin_refill); per spring
-// its record (32 B), its block offsets (48 B), its two incidences (8 B) and its two
-// off-diagonal blocks written (2 x 72 B); per particle x (24 B), its incidences' start (8 B)
-// and its diagonal block written (72 B). Each spring's block is computed by both particles
-// (owner computes): twice the geometry, the block and its subtraction from the diagonal block
-// (9 flops), 2 square roots and 2 divisions a spring.
+// indices as it writes the values (4 nnz, BlockPattern::begin_refill); per spring its record in
+// block order (32 B), its place in it (4 B), its endpoints (8 B), its two incidences (8 B), its
+// two entries of the columns' row order (16 B) and its two off-diagonal blocks written (2 x 72
+// B; the ring of computed blocks stays in the cache); per particle x (24 B), its incidences'
+// and column entries' starts (16 B), its diagonal entry of the row order (8 B) and its
+// diagonal block written (72 B). Each spring's block is computed once: the geometry, the block
+// and its two subtractions from the diagonal blocks (2 x 9 flops), 1 square root and 1
+// division a spring.
 KernelCost assembly_cost(const Scene& s, double nnz) {
   const double index_bytes = 4.0 * nnz + 2.0 * 4.0 * (s.dofs + 1.0);
-  return {index_bytes + 232.0 * s.springs + 104.0 * s.particles,
-          2.0 * (kGeometryFlops + kBlockFlops + 9.0) * s.springs, 2.0 * s.springs, 2.0 * s.springs};
+  return {index_bytes + 212.0 * s.springs + 120.0 * s.particles,
+          (kGeometryFlops + kBlockFlops + 18.0) * s.springs, s.springs, s.springs};
 }
 
 // A q through symmetric_product: values and row indices (12 B per nonzero), column starts

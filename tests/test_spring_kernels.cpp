@@ -8,6 +8,7 @@
 // that holds the pattern overwrites every value with the bits of a fresh assembly.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <memory>
@@ -33,6 +34,30 @@ std::unique_ptr<SpringNetwork> partly_damped_cloth() {
   const Parameters q = cloth_with(24);
   NetworkDescription d = cloth_description(q);
   for (std::size_t s = 0; s < d.springs.size(); s += 3) d.springs[s].spring.kd = 0.0;
+  return std::make_unique<SpringNetwork>(q, std::move(d));
+}
+
+// The cloth of side n with its particles renumbered p -> 1237 p mod n^2 (1237 is odd, n a power
+// of 2: a bijection), so that a particle's neighbours are far apart in the numbering and the
+// assembly's blocks are not computed in mesh order (its ring then holds all of them).
+std::unique_ptr<SpringNetwork> renumbered_cloth(int n) {
+  const Parameters q = cloth_with(n);
+  NetworkDescription d = cloth_description(q);
+  const Eigen::Index count = d.masses.size();
+  const auto to = [&](Eigen::Index p) { return 1237 * p % count; };
+  const auto permute = [&](Vec& a) {
+    if (a.size() == 0) return;
+    Vec b(a.size());
+    for (Eigen::Index p = 0; p < count; ++p) b.segment<3>(3 * to(p)) = a.segment<3>(3 * p);
+    a = b;
+  };
+  permute(d.rest_positions);
+  permute(d.initial_positions);
+  permute(d.initial_velocities);
+  for (NetworkSpring& s : d.springs) s.i = to(s.i), s.j = to(s.j);
+  for (DistanceLink& l : d.links) l.i = to(l.i), l.j = to(l.j);
+  for (Eigen::Index& p : d.pinned) p = to(p);
+  std::sort(d.pinned.begin(), d.pinned.end());
   return std::make_unique<SpringNetwork>(q, std::move(d));
 }
 
@@ -204,8 +229,10 @@ TEST(SpringKernels, RefillOverwritesEveryValueWithTheBitsOfAFreshAssembly) {
   const Cloth large(cloth_with(64));
   const SoftBody body{Parameters(softbody_parameters())};
   const std::unique_ptr<SpringNetwork> hub = star();
+  const std::unique_ptr<SpringNetwork> renumbered = renumbered_cloth(64);
   const std::pair<const SpringNetwork*, int> cases[] = {
-      {&large, 1}, {&large, 2}, {&body, 1}, {hub.get(), 1}};
+      {&large, 1},    {&large, 2},           {&body, 1},
+      {hub.get(), 1}, {renumbered.get(), 1}, {renumbered.get(), 2}};
   for (const auto& [net, threads] : cases) {
     SCOPED_TRACE(::testing::Message() << net->name() << " on " << threads << " threads");
     const State s(*net);
@@ -223,6 +250,19 @@ TEST(SpringKernels, RefillOverwritesEveryValueWithTheBitsOfAFreshAssembly) {
         expect_same_bits(refilled->valuePtr(), fresh->valuePtr(), fresh->nonZeros(), "values");
       }
     }
+  }
+}
+
+// One thread and two (the ranges of particles compute the blocks they read on their own) give
+// the same bits, with the cloth's particles in grid order (the blocks' ring wraps around) and
+// renumbered (it holds all the springs' blocks).
+TEST(SpringKernels, AssemblyGivesTheSameBitsOnOneAndTwoThreads) {
+  const Cloth grid(cloth_with(64));
+  const std::unique_ptr<SpringNetwork> renumbered = renumbered_cloth(64);
+  const SpringNetwork* const networks[] = {&grid, renumbered.get()};
+  for (const SpringNetwork* net : networks) {
+    const State s(*net);
+    expect_same(evaluate(*net, s, kernel_isa(), 1), evaluate(*net, s, kernel_isa(), 2));
   }
 }
 

@@ -38,6 +38,30 @@ BlockPattern::BlockPattern(Eigen::Index particles,
   }
   std::sort(tops.begin(), tops.end());
   distinct_pairs_ = std::adjacent_find(tops.begin(), tops.end()) == tops.end();
+  if (!distinct_pairs_) return;  // set_columns() is not called
+  // Every column of particle p holds its diagonal block and one block per pair of p.
+  const auto count = static_cast<std::size_t>(particles);
+  column_begin_.assign(count + 1, 0);
+  for (std::size_t p = 0; p < count; ++p) column_begin_[p + 1] = 1;
+  for (const auto& [i, j] : pairs) {
+    ++column_begin_[static_cast<std::size_t>(i) + 1];
+    ++column_begin_[static_cast<std::size_t>(j) + 1];
+  }
+  for (std::size_t p = 0; p < count; ++p) column_begin_[p + 1] += column_begin_[p];
+  columns_.resize(column_begin_[count]);
+  std::vector<std::size_t> next(column_begin_.begin(), column_begin_.end() - 1);
+  for (std::size_t p = 0; p < count; ++p)
+    columns_[next[p]++] = {kDiagonal, static_cast<std::int32_t>(p)};
+  for (std::size_t k = 0; k < pairs.size(); ++k) {
+    const auto [i, j] = pairs[k];
+    const auto pair = static_cast<std::uint32_t>(2 * k);
+    columns_[next[static_cast<std::size_t>(i)]++] = {pair, static_cast<std::int32_t>(j)};
+    columns_[next[static_cast<std::size_t>(j)]++] = {pair + 1, static_cast<std::int32_t>(i)};
+  }
+  for (std::size_t p = 0; p < count; ++p)
+    std::sort(columns_.begin() + static_cast<std::ptrdiff_t>(column_begin_[p]),
+              columns_.begin() + static_cast<std::ptrdiff_t>(column_begin_[p + 1]),
+              [](const ColumnBlock& a, const ColumnBlock& b) { return a.row < b.row; });
 }
 
 bool BlockPattern::begin_refill(SpMat& m) const {

@@ -10,6 +10,7 @@
 #pragma once
 
 #include <array>
+#include <cstdint>
 #include <utility>
 #include <vector>
 
@@ -69,6 +70,34 @@ class BlockPattern {
     }
     return set_block(m, off, row_particle, B, stride);
   }
+  // After a begin_refill() that returned true: overwrites particle p's three columns front to
+  // back, block by block in row order, the diagonal block from `diagonal` (column-major) and
+  // pair `pair`'s block in p's column (see add_column_block) from block(pair, j_side), which
+  // gives its column-major entry q at [q * stride]; returns whether m's row indices there are
+  // the pattern's. Writing each column in order keeps the stores to consecutive addresses.
+  template <class Block>
+  bool set_columns(SpMat& m, Eigen::Index p, const double* diagonal, std::size_t stride,
+                   const Block& block) const {
+    double* values = m.valuePtr();
+    const int* rows = m.innerIndexPtr();
+    const int* outer = m.outerIndexPtr() + 3 * p;
+    const auto pp = static_cast<std::size_t>(p);
+    int differ = 0;  // the rows' differences or-ed, no chain of comparisons
+    for (std::size_t e = column_begin_[pp]; e < column_begin_[pp + 1]; ++e) {
+      const ColumnBlock& b = columns_[e];
+      const bool is_diagonal = b.pair == kDiagonal;
+      const double* B = is_diagonal ? diagonal : block(b.pair >> 1, (b.pair & 1U) != 0);
+      const std::size_t step = is_diagonal ? 1 : stride;
+      const int top = 3 * b.row;
+      const int k = 3 * static_cast<int>(e - column_begin_[pp]);
+      for (int c = 0; c < 3; ++c) {
+        const int o = outer[c] + k;
+        for (int r = 0; r < 3; ++r) values[o + r] = B[static_cast<std::size_t>(3 * c + r) * step];
+        differ |= (rows[o] ^ top) | (rows[o + 1] ^ (top + 1)) | (rows[o + 2] ^ (top + 2));
+      }
+    }
+    return differ == 0;
+  }
   // Overwrites the diagonal block of particle p (B column-major); with `check`, returns whether
   // m's row indices there are the pattern's, else true.
   bool set_diagonal(SpMat& m, Eigen::Index p, const double* B, bool check) const {
@@ -101,15 +130,26 @@ class BlockPattern {
     double* values = m.valuePtr();
     const int* rows = m.innerIndexPtr();
     const int top = static_cast<int>(3 * row_particle);
-    bool same = true;
+    // The rows' differences or-ed, no chain of comparisons from entry to entry.
+    int differ = 0;
     for (int c = 0; c < 3; ++c) {
-      for (int r = 0; r < 3; ++r) {
-        values[off[c] + r] = B[static_cast<std::size_t>(3 * c + r) * stride];
-        same &= rows[off[c] + r] == top + r;
-      }
+      const int o = off[c];
+      for (int r = 0; r < 3; ++r) values[o + r] = B[static_cast<std::size_t>(3 * c + r) * stride];
+      differ |= (rows[o] ^ top) | (rows[o + 1] ^ (top + 1)) | (rows[o + 2] ^ (top + 2));
     }
-    return same;
+    return differ == 0;
   }
+
+  // The blocks of particle p's columns in row order: columns_[column_begin_[p] ..
+  // column_begin_[p + 1]), each 2 pair + (p is the pair's second particle), or kDiagonal, with
+  // its row particle.
+  static constexpr std::uint32_t kDiagonal = ~std::uint32_t{0};
+  struct ColumnBlock {
+    std::uint32_t pair;
+    std::int32_t row;
+  };
+  std::vector<std::size_t> column_begin_;
+  std::vector<ColumnBlock> columns_;
 
   SpMat pattern_;
   std::vector<std::array<int, 3>> diagonal_;

@@ -65,11 +65,11 @@ using ProductAccumulate = void (*)(const Springs& springs, const double* x, cons
                                    std::size_t end, double* out);
 
 // The K_ij block (K != nullptr; clamp and damper as above) and D_ij = kd r r^T block
-// (D != nullptr) of the springs incident[e] >> 1, e < count (at most kChunk): entry q of the
-// column-major block of spring e at K[q * kChunk + e], D[q * kChunk + e].
+// (D != nullptr) of springs [begin, end) (at most kChunk): entry q of the column-major block of
+// spring s at K[q * kChunk + s - begin], D[q * kChunk + s - begin].
 using BlocksChunk = void (*)(const Springs& springs, const double* x, const double* v,
-                             const std::uint32_t* incident, std::size_t count, bool clamp,
-                             bool damper, double* K, double* D);
+                             std::size_t begin, std::size_t end, bool clamp, bool damper, double* K,
+                             double* D);
 
 struct Kernels {
   ForceChunk force;

@@ -266,26 +266,11 @@ void product_accumulate(const spring_kernels::Springs& sp, const double* x, cons
 }
 
 void blocks_chunk(const spring_kernels::Springs& sp, const double* x, const double* v,
-                  const std::uint32_t* incident, std::size_t count, bool clamp, bool damper,
-                  double* K, double* D) {
-  // The incident springs' records side by side, so that lanes load them as consecutive springs.
-  constexpr std::size_t chunk = spring_kernels::kChunk;
-  std::int32_t i[chunk], j[chunk];
-  double k[chunk], kd[chunk], l0[chunk];
-  for (std::size_t e = 0; e < count; ++e) {
-    const std::size_t s = incident[e] >> 1;
-    i[e] = sp.i[s];
-    j[e] = sp.j[s];
-    k[e] = sp.k[s];
-    kd[e] = sp.kd[s];
-    l0[e] = sp.l0[s];
-  }
-  const spring_kernels::Springs local{i, j, k, kd, l0};
-  const auto at = [](double* a, std::size_t e) { return a == nullptr ? nullptr : a + e; };
+                  std::size_t begin, std::size_t end, bool clamp, bool damper, double* K,
+                  double* D) {
+  const auto at = [&](double* a, std::size_t s) { return a == nullptr ? nullptr : a + (s - begin); };
   over_chunk(
-      0, count,
-      [&](std::size_t e) { blocks_of<LaneOps>(local, x, v, clamp, damper, e, at(K, e), at(D, e)); },
-      [&](std::size_t e) {
-        blocks_of<ScalarOps>(local, x, v, clamp, damper, e, at(K, e), at(D, e));
-      });
+      begin, end,
+      [&](std::size_t s) { blocks_of<LaneOps>(sp, x, v, clamp, damper, s, at(K, s), at(D, s)); },
+      [&](std::size_t s) { blocks_of<ScalarOps>(sp, x, v, clamp, damper, s, at(K, s), at(D, s)); });
 }

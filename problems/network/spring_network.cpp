@@ -162,6 +162,57 @@ void SpringNetwork::pack_springs() {
     incident_[next[static_cast<std::size_t>(ks.j[s])]++] = static_cast<std::uint32_t>(2 * s + 1);
   }
   scratch_.resize(kResult * springs);
+  order_blocks();
+}
+
+void SpringNetwork::order_blocks() {
+  const KernelSprings& ks = kernel_springs_;
+  const std::size_t springs = ks.i.size();
+  const auto n = static_cast<std::size_t>(particles());
+  // Block order: by the first particle that reads a spring's blocks, min(i, j), then by index.
+  block_need_.assign(n, 0);
+  for (std::size_t s = 0; s < springs; ++s)
+    ++block_need_[static_cast<std::size_t>(std::min(ks.i[s], ks.j[s]))];
+  std::uint32_t sum = 0;
+  std::vector<std::uint32_t> next(n);
+  for (std::size_t p = 0; p < n; ++p) {
+    next[p] = sum;
+    sum += block_need_[p];
+    block_need_[p] = sum;
+  }
+  block_position_.resize(springs);
+  KernelSprings& os = block_springs_;
+  for (auto* a : {&os.i, &os.j}) a->resize(springs);
+  for (auto* a : {&os.k, &os.kd, &os.l0}) a->resize(springs);
+  for (std::size_t s = 0; s < springs; ++s) {
+    const std::uint32_t at = next[static_cast<std::size_t>(std::min(ks.i[s], ks.j[s]))]++;
+    block_position_[s] = at;
+    os.i[at] = ks.i[s];
+    os.j[at] = ks.j[s];
+    os.k[at] = ks.k[s];
+    os.kd[at] = ks.kd[s];
+    os.l0[at] = ks.l0[s];
+  }
+  // Particle p reads chunks first(p) / kChunk .. (need[p] - 1) / kChunk, need being increasing:
+  // a ring holding the last `slots` chunks computed has them all when slots exceeds every
+  // particle's span (all chunks, without wrapping, for a list far from mesh order). A range of
+  // particles from p0 starts computing at the least first() of the particles from p0.
+  const std::size_t chunks = (springs + kChunk - 1) / kChunk;
+  std::size_t span = 0;
+  block_start_.assign(n + 1, static_cast<std::uint32_t>(springs));
+  for (std::size_t p = n; p-- > 0;) {
+    std::uint32_t first = block_start_[p + 1];
+    if (incident_begin_[p] < incident_begin_[p + 1]) {
+      std::uint32_t low = std::numeric_limits<std::uint32_t>::max();
+      for (std::size_t e = incident_begin_[p]; e < incident_begin_[p + 1]; ++e)
+        low = std::min(low, block_position_[incident_[e] >> 1]);
+      span = std::max(span, (block_need_[p] - 1) / kChunk - low / kChunk + 1);
+      first = std::min(first, low);
+    }
+    block_start_[p] = first;
+  }
+  block_slots_ = 1;
+  while (block_slots_ < std::min(span, chunks)) block_slots_ *= 2;
 }
 
 spring_kernels::Springs SpringNetwork::kernel_spring_arrays() const {
@@ -204,6 +255,18 @@ void SpringNetwork::for_each_spring(const Compute& compute, const Accumulate& ac
       }
     }
   }
+}
+
+template <class Body>
+void SpringNetwork::for_each_particle_range(std::size_t scratch_size, std::vector<double>& scratch,
+                                            const Body& body) const {
+  const int ranges = parallel() ? kernel_threads() : 1;
+  scratch.resize(static_cast<std::size_t>(ranges) * scratch_size);
+  double* base = scratch.data();
+  const Eigen::Index n = particles();
+#pragma omp parallel for schedule(static) num_threads(ranges) if (ranges > 1)
+  for (int r = 0; r < ranges; ++r)
+    body(n * r / ranges, n * (r + 1) / ranges, base + static_cast<std::size_t>(r) * scratch_size);
 }
 
 template <class Body>
@@ -274,52 +337,80 @@ void SpringNetwork::eval_force_jacobians(double t, CRef x, CRef v, SpMat* K, SpM
     // Owner computes, by block columns (the storage order of K and D): particle p writes its
     // diagonal block -sum of its springs' K_ij (in increasing spring order) and each spring's
     // block in its column, so that K and D are written once, front to back, on any number of
-    // threads. Each spring's blocks are computed by both its particles, arithmetic being cheaper
-    // than the memory traffic it saves. An undamped network's D stays zero.
+    // threads. Each spring's blocks are computed once (a range of particles computes those its
+    // particles need, chunk by chunk in block order, into its ring, just before its first
+    // particle of the spring reads them; see order_blocks). An undamped network's D stays zero.
     const bool damped = damped_ && D != nullptr;
     bool set_K = K != nullptr && pattern_.begin_refill(*K);
     bool set_D = damped && pattern_.begin_refill(*D);
     if (D != nullptr && !damped) pattern_.reset(*D);
     const std::size_t* begin = incident_begin_.data();
     const std::uint32_t* incident = incident_.data();
-    const spring_kernels::Springs springs = kernel_spring_arrays();
+    const std::uint32_t* position = block_position_.data();
+    const std::uint32_t* need = block_need_.data();
+    const std::uint32_t* start = block_start_.data();
+    const KernelSprings& os = block_springs_;
+    const spring_kernels::Springs ordered{os.i.data(), os.j.data(), os.k.data(), os.kd.data(),
+                                          os.l0.data()};
     const spring_kernels::BlocksChunk blocks_chunk = spring_kernels::chosen().blocks;
     const bool clamp = kind == Stiffness::spring_definite;
     const bool damper = kind == Stiffness::exact;
+    const std::size_t springs = ks.i.size();
+    const std::size_t mask = block_slots_ - 1;
+    // A slot: K's blocks then D's of kChunk springs, entry q of spring e's at [q * kChunk + e].
+    constexpr std::size_t slot_size = 18 * kChunk;
     // Does every entry set (set_K, set_D) have the pattern's row index (begin_refill)?
     std::atomic<bool> rows_match{true};
     const auto fill = [&] {
-      for_each_particle([&](Eigen::Index p) {
-        double K_pp[9] = {}, D_pp[9] = {};
-        // The blocks of up to kChunk incident springs at a time, entry q of spring e's at
-        // [q * kChunk + e].
-        double K_blocks[9 * kChunk], D_blocks[9 * kChunk];
-        bool same = true;
-        for (std::size_t first = begin[p]; first < begin[p + 1]; first += kChunk) {
-          const std::size_t count = std::min(kChunk, begin[p + 1] - first);
-          blocks_chunk(springs, xs, vs, incident + first, count, clamp, damper,
-                       K != nullptr ? K_blocks : nullptr, damped ? D_blocks : nullptr);
-          for (std::size_t e = 0; e < count; ++e) {
-            const std::size_t s = incident[first + e] >> 1;
-            const bool j_side = (incident[first + e] & 1U) != 0;
-            const Eigen::Index row = j_side ? ks.i[s] : ks.j[s];
-            if (K != nullptr) {
-              const double* B = K_blocks + e;
-              for (int q = 0; q < 9; ++q) K_pp[q] -= B[q * kChunk];
-              same &= pattern_.add_column_block(*K, s, j_side, row, B, kChunk, set_K);
+      for_each_particle_range(
+          block_slots_ * slot_size, blocks_, [&](Eigen::Index p0, Eigen::Index p1, double* ring) {
+            // Spring s's blocks in the ring.
+            const auto blocks_of = [&](std::size_t s) {
+              const std::size_t at = position[s];
+              return ring + ((at / kChunk) & mask) * slot_size + at % kChunk;
+            };
+            std::size_t next = start[p0] / kChunk;  // the next chunk to compute
+            bool same = true;
+            for (Eigen::Index p = p0; p < p1; ++p) {
+              for (; next * kChunk < need[p]; ++next) {
+                double* slot = ring + (next & mask) * slot_size;
+                const std::size_t b = next * kChunk;
+                blocks_chunk(ordered, xs, vs, b, std::min(b + kChunk, springs), clamp, damper,
+                             K != nullptr ? slot : nullptr, damped ? slot + 9 * kChunk : nullptr);
+              }
+              // The diagonal blocks sum the springs in increasing order; the blocks are then set
+              // column by column in row order (set_K, set_D), else added in spring order.
+              double K_pp[9] = {}, D_pp[9] = {};
+              for (std::size_t e = begin[p]; e < begin[p + 1]; ++e) {
+                const std::size_t s = incident[e] >> 1;
+                const bool j_side = (incident[e] & 1U) != 0;
+                const Eigen::Index row = j_side ? ks.i[s] : ks.j[s];
+                const double* blocks = blocks_of(s);
+                if (K != nullptr) {
+                  const double* B = blocks;
+                  for (int q = 0; q < 9; ++q) K_pp[q] -= B[q * kChunk];
+                  if (!set_K) pattern_.add_column_block(*K, s, j_side, row, B, kChunk, false);
+                }
+                if (damped && (set_D || ks.kd[s] > 0.0)) {
+                  // D_ij = kd r r^T
+                  const double* B = blocks + 9 * kChunk;
+                  for (int q = 0; q < 9; ++q) D_pp[q] -= B[q * kChunk];
+                  if (!set_D) pattern_.add_column_block(*D, s, j_side, row, B, kChunk, false);
+                }
+              }
+              const auto set = [&](SpMat& m, const double* diagonal, std::size_t part) {
+                return pattern_.set_columns(m, p, diagonal, kChunk, [&](std::size_t s, bool) {
+                  return blocks_of(s) + part;
+                });
+              };
+              if (K != nullptr)
+                same &= set_K ? set(*K, K_pp, 0) : pattern_.set_diagonal(*K, p, K_pp, false);
+              if (damped)
+                same &=
+                    set_D ? set(*D, D_pp, 9 * kChunk) : pattern_.set_diagonal(*D, p, D_pp, false);
             }
-            if (damped && (set_D || ks.kd[s] > 0.0)) {
-              // D_ij = kd r r^T
-              const double* B = D_blocks + e;
-              for (int q = 0; q < 9; ++q) D_pp[q] -= B[q * kChunk];
-              same &= pattern_.add_column_block(*D, s, j_side, row, B, kChunk, set_D);
-            }
-          }
-        }
-        if (K != nullptr) same &= pattern_.set_diagonal(*K, p, K_pp, set_K);
-        if (damped) same &= pattern_.set_diagonal(*D, p, D_pp, set_D);
-        if (!same) rows_match.store(false, std::memory_order_relaxed);
-      });
+            if (!same) rows_match.store(false, std::memory_order_relaxed);
+          });
     };
     fill();
     if (!rows_match.load(std::memory_order_relaxed)) {

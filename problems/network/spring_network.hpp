@@ -38,14 +38,16 @@
 // particles straight from the registers, spring after spring; on more threads (above a size
 // threshold) every spring's result is written per spring, in chunks of 64, and every particle
 // sums those of its incident springs in increasing spring order (owner computes). The assembly
-// always runs owner-computes by block columns (the storage order of K and D): particle p
-// computes its incident springs' blocks (up to 64 at a time, several per register), writes them
-// into its column and its diagonal block once, so K and D are written front to back without
-// zeroing first. Either way every particle receives the same contributions in the same order,
-// so the results are bitwise identical on any number of threads (given the same per-spring
-// arithmetic in every loop: no FMA contraction, which the kernels' files are compiled without).
-// One thread runs the kernels of one network at a time: the per-spring buffer is the network's
-// own. Particle forces are evaluated after the kernels, on one thread.
+// always runs owner-computes by block columns (the storage order of K and D): every spring's
+// blocks are computed once (64 springs at a time, several per register, in the order in which
+// the particles first need them, into a small ring that stays in the cache), and particle p
+// writes its springs' blocks into its three columns in row order and its diagonal block once,
+// so K and D are written front to back without zeroing first. Either way every particle receives
+// the same contributions in the same order, so the results are bitwise identical on any number of
+// threads (given the same per-spring arithmetic in every loop: no FMA contraction, which the
+// kernels' files are compiled without). One thread runs the kernels of one network at a time: the
+// per-spring buffer is the network's own. Particle forces are evaluated after the kernels, on one
+// thread.
 #pragma once
 
 #include <cstdint>
@@ -161,12 +163,19 @@ class SpringNetwork : public MechanicalProblem {
   // body(p) for every particle p, split between threads.
   template <class Body>
   void for_each_particle(const Body& body) const;
+  // body(p0, p1, part) for consecutive ranges of particles [p0, p1) covering all, one a thread,
+  // each with its own `scratch_size` doubles of `scratch` at `part`.
+  template <class Body>
+  void for_each_particle_range(std::size_t scratch_size, std::vector<double>& scratch,
+                               const Body& body) const;
   // kernel_springs_ as the chunk kernels read them.
   spring_kernels::Springs kernel_spring_arrays() const;
   // Will the kernels run on more than one thread?
   bool parallel() const;
   // The kernels' spring arrays and each particle's incident springs.
   void pack_springs();
+  // The assembly's block order and ring (block_springs_ .. block_slots_).
+  void order_blocks();
   // Do anchors or contact act (the per-particle terms of the kernels)?
   bool particle_terms() const { return d_.anchor_ks != 0.0 || d_.obstacle.active(); }
 
@@ -189,6 +198,18 @@ class SpringNetwork : public MechanicalProblem {
   std::vector<std::uint32_t> incident_;
   // kResult per spring (spring_kernels.hpp): the parallel force and product.
   mutable std::vector<double> scratch_;
+  // The assembly computes each spring's blocks once, in chunks of kChunk springs in block order
+  // (by min(i, j), then by index: the order in which the particles first read them), into a
+  // ring of block_slots_ chunks (a power of 2) per range of particles, blocks_. block_springs_
+  // is kernel_springs_ in block order, block_position_[s] spring s's place in it; particle p
+  // reads the blocks at places < block_need_[p] (increasing in p), a range from p0 none below
+  // block_start_[p0].
+  KernelSprings block_springs_;
+  std::vector<std::uint32_t> block_position_;
+  std::vector<std::uint32_t> block_need_;
+  std::vector<std::uint32_t> block_start_;
+  std::size_t block_slots_ = 1;
+  mutable std::vector<double> blocks_;
   BlockPattern pattern_;
   NetworkConstraints constraints_;
   std::vector<std::shared_ptr<const ParticleForce>> particle_forces_;
