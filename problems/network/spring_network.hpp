@@ -40,14 +40,14 @@
 // sums those of its incident springs in increasing spring order (owner computes). The assembly
 // always runs owner-computes by block columns (the storage order of K and D): every spring's
 // blocks are computed once (64 springs at a time, several per register, in the order in which
-// the particles first need them, into a small ring that stays in the cache), and particle p
-// writes its springs' blocks into its three columns in row order and its diagonal block once,
-// so K and D are written front to back without zeroing first. Either way every particle receives
-// the same contributions in the same order, so the results are bitwise identical on any number of
-// threads (given the same per-spring arithmetic in every loop: no FMA contraction, which the
-// kernels' files are compiled without). One thread runs the kernels of one network at a time: the
-// per-spring buffer is the network's own. Particle forces are evaluated after the kernels, on one
-// thread.
+// the particles first need them, into a ring of the chunks still to be read: 295 kB on the
+// n = 128 cloth), and particle p writes its springs' blocks into its three columns in row order
+// and its diagonal block once, so K and D are written front to back without zeroing first.
+// Either way every particle receives the same contributions in the same order, so the results
+// are bitwise identical on any number of threads (given the same per-spring arithmetic in every
+// loop: no FMA contraction, which the kernels' files are compiled without). One thread runs the
+// kernels of one network at a time: the per-spring buffers are the network's own. Particle
+// forces are evaluated after the kernels, on one thread.
 #pragma once
 
 #include <cstdint>
