@@ -71,7 +71,7 @@ void GeometricMultigrid::build(CRef positions, const SpMat& A, CRef free, int sw
     for (Vec* v : {&l.r, &l.b, &l.z}) v->setZero(l.n);
     widest = std::max(widest, l.n);
     // The 3x3 (or 1x1) diagonal blocks' offsets.
-    const SpMat& m = &l == &levels_.front() ? A : l.A;
+    const SpMat& m = matrix(l);
     const Eigen::Index bs = block_size(l.n);
     l.diagonal_blocks.clear();
     for (Eigen::Index p = 0; p < l.n / bs; ++p)
@@ -90,6 +90,12 @@ void GeometricMultigrid::build(CRef positions, const SpMat& A, CRef free, int sw
             l.blocked && outer[3 * p + c + 1] - outer[3 * p + c] == length &&
             std::equal(inner + outer[3 * p], inner + outer[3 * p + 1], inner + outer[3 * p + c]);
     }
+    l.split.clear();
+    for (Eigen::Index p = 0; l.blocked && p < l.n / 3; ++p)
+      l.split.push_back(
+          static_cast<int>(std::lower_bound(inner + outer[3 * p], inner + outer[3 * p + 1],
+                                            static_cast<int>(3 * p)) -
+                           inner));
   }
   accumulator_.assign(static_cast<std::size_t>(widest), 0.0);
   coarsest_.analyze(levels_.size() == 1 ? A : levels_.back().A);
@@ -336,7 +342,7 @@ void GeometricMultigrid::galerkin_values(std::size_t from) {
 }
 
 bool GeometricMultigrid::block_inverses(Level& level) const {
-  const SpMat& A = &level == &levels_.front() ? *fine_ : level.A;
+  const SpMat& A = matrix(level);
   const double* a = A.valuePtr();
   const Eigen::Index bs = block_size(level.n);
   for (Eigen::Index p = 0; p < level.n / bs; ++p) {
@@ -367,54 +373,106 @@ bool GeometricMultigrid::setup(const SpMat& A) {
   return coarsest_.factorize(levels_.size() == 1 ? A : levels_.back().A);
 }
 
-void GeometricMultigrid::subtract_rows(const Level& level, Eigen::Index p, CRef z,
-                                       Eigen::Index first, Eigen::Index last,
-                                       std::array<double, 3>& s) const {
-  const SpMat& A = &level == &levels_.front() ? *fine_ : level.A;
-  const double* a = A.valuePtr();
+GeometricMultigrid::NodeRows GeometricMultigrid::node_rows(const Level& level, Eigen::Index p,
+                                                           Eigen::Index c, Part part) const {
+  const SpMat& A = matrix(level);
   const int* inner = A.innerIndexPtr();
   const int* outer = A.outerIndexPtr();
-  const Eigen::Index bs = block_size(level.n);
-  auto range = [&](Eigen::Index row) {
-    const int* begin = inner + outer[row];
-    const int* end = inner + outer[row + 1];
-    if (first > 0) begin = std::lower_bound(begin, end, static_cast<int>(first));
-    if (last < level.n) end = std::lower_bound(begin, end, static_cast<int>(last));
-    return std::pair{static_cast<int>(begin - inner), static_cast<int>(end - inner)};
-  };
+  const Eigen::Index row = block_size(level.n) * p + c;
+  NodeRows rows{A.valuePtr(), inner, outer[row], outer[row + 1], 0, 0};
+  if (level.blocked) {
+    rows.d1 = outer[row + 1] - outer[row];
+    rows.d2 = outer[row + 2] - outer[row];
+  }
+  if (part == Part::all) return rows;
+  if (level.blocked) {
+    rows.end = level.split[static_cast<std::size_t>(p)];  // the offset found in build()
+  } else {
+    const int bound = static_cast<int>(row - c);
+    rows.end =
+        static_cast<int>(std::lower_bound(inner + rows.begin, inner + rows.end, bound) - inner);
+  }
+  return rows;
+}
+
+void GeometricMultigrid::subtract_rows(const Level& level, Eigen::Index p, CRef z, Part part,
+                                       std::array<double, 3>& s) const {
   if (level.blocked) {
     // The node's 3 rows share their columns: one pass reads each index and z once.
-    const auto [begin, end] = range(3 * p);
-    const int d1 = outer[3 * p + 1] - outer[3 * p], d2 = outer[3 * p + 2] - outer[3 * p];
-    double s0 = 0.0, s1 = 0.0, s2 = 0.0;
-    for (int e = begin; e < end; ++e) {
+    const auto [a, inner, begin, end, d1, d2] = node_rows(level, p, 0, part);
+    // kChains partial sums a row (entries e mod kChains): the sweep waits for each node's sums
+    // before the next node can start, so their chains of additions are its critical path.
+    constexpr int kChains = 4;
+    std::array<std::array<double, 3>, kChains> sum{};
+    int e = begin;
+    for (; e + kChains <= end; e += kChains)
+      for (int k = 0; k < kChains; ++k) {
+        const double zj = z[inner[e + k]];
+        sum[k][0] += a[e + k] * zj;
+        sum[k][1] += a[e + k + d1] * zj;
+        sum[k][2] += a[e + k + d2] * zj;
+      }
+    for (int k = 0; e < end; ++e, ++k) {
       const double zj = z[inner[e]];
-      s0 += a[e] * zj;
-      s1 += a[e + d1] * zj;
-      s2 += a[e + d2] * zj;
+      sum[k][0] += a[e] * zj;
+      sum[k][1] += a[e + d1] * zj;
+      sum[k][2] += a[e + d2] * zj;
     }
-    s[0] -= s0;
-    s[1] -= s1;
-    s[2] -= s2;
+    for (std::size_t c = 0; c < 3; ++c) s[c] -= (sum[0][c] + sum[1][c]) + (sum[2][c] + sum[3][c]);
     return;
   }
-  for (Eigen::Index c = 0; c < bs; ++c) {
-    const auto [begin, end] = range(bs * p + c);
+  for (Eigen::Index c = 0; c < block_size(level.n); ++c) {
+    const auto [a, inner, begin, end, d1, d2] = node_rows(level, p, c, part);
     double sum = 0.0;
     for (int e = begin; e < end; ++e) sum += a[e] * z[inner[e]];
     s[static_cast<std::size_t>(c)] -= sum;
   }
 }
 
-void GeometricMultigrid::smooth(Level& level, bool forward, bool from_zero) const {
+void GeometricMultigrid::scatter_rows(const Level& level, Eigen::Index p, CRef z, VRef r) const {
+  if (level.blocked) {
+    const auto [a, inner, begin, end, d1, d2] = node_rows(level, p, 0, Part::before);
+    const double z0 = z[3 * p], z1 = z[3 * p + 1], z2 = z[3 * p + 2];
+    for (int e = begin; e < end; ++e) r[inner[e]] -= a[e] * z0 + a[e + d1] * z1 + a[e + d2] * z2;
+    return;
+  }
+  const Eigen::Index bs = block_size(level.n);
+  for (Eigen::Index c = 0; c < bs; ++c) {
+    const auto [a, inner, begin, end, d1, d2] = node_rows(level, p, c, Part::before);
+    const double zc = z[bs * p + c];
+    for (int e = begin; e < end; ++e) r[inner[e]] -= a[e] * zc;
+  }
+}
+
+void GeometricMultigrid::prefetch_rows(const Level& level, Eigen::Index p) const {
+  const SpMat& A = matrix(level);
+  const Eigen::Index bs = block_size(level.n);
+  const int* outer = A.outerIndexPtr();
+  const int first = outer[bs * p], last = outer[bs * (p + 1)];
+  if (last == first) return;
+  constexpr int kDoublesALine = 8, kIndicesALine = 16;  // 64-byte cache lines
+  const double* a = A.valuePtr();
+  for (int e = first; e < last; e += kDoublesALine) __builtin_prefetch(a + e);
+  __builtin_prefetch(a + last - 1);
+  // A blocked node's sweep reads the indices of its first row only.
+  const int indices_end = level.blocked ? outer[bs * p + 1] : last;
+  const int* inner = A.innerIndexPtr();
+  for (int e = first; e < indices_end; e += kIndicesALine) __builtin_prefetch(inner + e);
+  __builtin_prefetch(inner + indices_end - 1);
+}
+
+void GeometricMultigrid::smooth(Level& level, bool forward, bool from_zero, bool residual) const {
   const Eigen::Index bs = block_size(level.n);
   const Eigen::Index nodes = level.n / bs;
+  if (residual) level.r.setZero();
   for (Eigen::Index q = 0; q < nodes; ++q) {
     const Eigen::Index p = forward ? q : nodes - 1 - q;
+    if (q + kPrefetchNodes < nodes)
+      prefetch_rows(level, forward ? p + kPrefetchNodes : p - kPrefetchNodes);
     std::array<double, 3> s{};
     for (Eigen::Index c = 0; c < bs; ++c) s[static_cast<std::size_t>(c)] = level.b[bs * p + c];
     // From z = 0 (forward), node p's rows see only the nodes before it.
-    subtract_rows(level, p, level.z, 0, from_zero ? bs * p : level.n, s);
+    subtract_rows(level, p, level.z, from_zero ? Part::before : Part::all, s);
     const double* inverse = level.block_inverse.data() + bs * bs * p;
     for (Eigen::Index r = 0; r < bs; ++r) {
       double d = 0.0;
@@ -422,27 +480,25 @@ void GeometricMultigrid::smooth(Level& level, bool forward, bool from_zero) cons
         d += inverse[bs * r + c] * s[static_cast<std::size_t>(c)];
       level.z[bs * p + r] = from_zero ? d : level.z[bs * p + r] + d;
     }
+    if (residual) scatter_rows(level, p, level.z, level.r);
   }
 }
 
 void GeometricMultigrid::presmooth(Level& level) const {
-  // The first forward sweep from z = 0 reads the lower triangle; after it, b_p - (A z)_p =
-  // -(the upper triangle's row p) z, since node p's update zeroed the rest. So one sweep and
-  // its residual read each entry of A once, not twice.
-  smooth(level, true, true);
-  if (sweeps_ > 1) {
-    for (int s = 1; s < sweeps_; ++s) smooth(level, true, false);
-    const SpMat& A = &level == &levels_.front() ? *fine_ : level.A;
-    level.r.noalias() = A.transpose() * level.z;  // A symmetric: a gather by columns
-    level.r = level.b - level.r;
+  // After the first forward sweep from z = 0, b_p - (A z)_p = -(the upper triangle's row p) z,
+  // since node p's update zeroed the rest: -sum over q > p of A_pq z_q = -sum of A_qp^T z_q,
+  // the lower triangle's row q just read by the sweep, so the sweep subtracts it from r right
+  // after z_q is known (A symmetric). One sweep and its residual read only the lower triangle,
+  // once.
+  if (sweeps_ == 1) {
+    smooth(level, true, true, true);
     return;
   }
-  const Eigen::Index bs = block_size(level.n);
-  for (Eigen::Index p = 0; p < level.n / bs; ++p) {
-    std::array<double, 3> s{};
-    subtract_rows(level, p, level.z, bs * (p + 1), level.n, s);
-    for (Eigen::Index c = 0; c < bs; ++c) level.r[bs * p + c] = s[static_cast<std::size_t>(c)];
-  }
+  smooth(level, true, true);
+  for (int s = 1; s < sweeps_; ++s) smooth(level, true, false);
+  const SpMat& A = matrix(level);
+  level.r.noalias() = A.transpose() * level.z;  // A symmetric: a gather by columns
+  level.r = level.b - level.r;
 }
 
 void GeometricMultigrid::multiply(const Rows& m, CRef x, VRef out, bool add) {
@@ -498,6 +554,7 @@ double GeometricMultigrid::bytes() const {
     b += 8.0 * 4.0 * static_cast<double>(l.n);  // x, r, b, z
     b += 12.0 * static_cast<double>(l.A.nonZeros()) + 4.0 * static_cast<double>(l.mirror.size());
     b += 12.0 * static_cast<double>(l.block_inverse.size());
+    b += 4.0 * static_cast<double>(l.split.size());
     b += rows(l.P) + rows(l.Pt) + rows(l.T);
   }
   return b + (coarsest_.analyzed() ? coarsest_.factor_bytes() : 0.0);

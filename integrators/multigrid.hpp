@@ -95,24 +95,51 @@ class GeometricMultigrid {
     SpMat A;                  // levels > 0: the Galerkin operator (level 0: the caller's A)
     std::vector<int> mirror;  // for each entry of A (levels > 0), the offset of its transpose
     std::vector<int> empty;   // DOFs with an empty column of P above: identity rows
-    std::vector<int> diagonal_blocks;   // 9 value offsets per node, row-major block
-    bool blocked = false;               // 3 DOFs a node whose 3 columns of A share one pattern
+    std::vector<int> diagonal_blocks;  // 9 value offsets per node, row-major block
+    bool blocked = false;              // 3 DOFs a node whose 3 columns of A share one pattern
+    // blocked: for each node p, the offset of the first entry of column 3p in a row >= 3p
+    // (where the forward sweep from z = 0 stops reading node p's rows).
+    std::vector<int> split;
     std::vector<double> block_inverse;  // 9 per node
     Rows P, Pt, T;  // to the next level (none on the coarsest): P, P^T and T = A P
     Vec r, b, z;    // residual, right-hand side, solution
   };
 
+  // The level's matrix: the caller's A of the last setup() on the fine level, else A_l.
+  const SpMat& matrix(const Level& level) const {
+    return &level == &levels_.front() ? *fine_ : level.A;
+  }
   // Level `from`'s P from its nodes' positions; appends the next level (nodes, positions).
   void coarsen(std::size_t from, CRef free);
   // The patterns of T = A P and of the next level's A, with their maps.
   void galerkin_pattern(std::size_t from);
   void galerkin_values(std::size_t from);
   bool block_inverses(Level& level) const;
-  // s_c -= sum over the entries of node p's row c with columns in [first, last) of a z.
-  void subtract_rows(const Level& level, Eigen::Index p, CRef z, Eigen::Index first,
-                     Eigen::Index last, std::array<double, 3>& s) const;
-  // One block Gauss-Seidel sweep on level.z for level.b (from z = 0: forward, z overwritten).
-  void smooth(Level& level, bool forward, bool from_zero) const;
+  // Which of node p's rows' entries a sweep reads: all, or those in the columns of the nodes
+  // before p.
+  enum class Part { all, before };
+  // Row c of node p in the level's A: its values and indices, the value offsets [begin, end) of
+  // `part` of it, and (blocked, c = 0) the offsets of the node's other 2 rows' entries from it.
+  struct NodeRows {
+    const double* a;
+    const int* inner;
+    int begin, end, d1, d2;
+  };
+  NodeRows node_rows(const Level& level, Eigen::Index p, Eigen::Index c, Part part) const;
+  // s_c -= sum over the entries of `part` of node p's row c of a z.
+  void subtract_rows(const Level& level, Eigen::Index p, CRef z, Part part,
+                     std::array<double, 3>& s) const;
+  // r_j -= A_(bs p + c) j z_(bs p + c) over the entries of node p's rows before p: the
+  // transposes of the upper triangle's entries A_j(bs p + c), A symmetric.
+  void scatter_rows(const Level& level, Eigen::Index p, CRef z, VRef r) const;
+  // Asks the cache for node p's entries of A: a sweep prefetches kPrefetchNodes nodes ahead of
+  // the one it updates (each node waits for the one before, so without it a sweep waits on
+  // memory, worst in the backward sweep, which walks A against the hardware prefetcher).
+  static constexpr Eigen::Index kPrefetchNodes = 8;
+  void prefetch_rows(const Level& level, Eigen::Index p) const;
+  // One block Gauss-Seidel sweep on level.z for level.b (from z = 0: forward, z overwritten;
+  // with residual, also level.r = level.b - A level.z from the lower triangle's entries).
+  void smooth(Level& level, bool forward, bool from_zero, bool residual = false) const;
   // The presmoothing sweeps from z = 0 into level.z and their residual into level.r.
   void presmooth(Level& level) const;
   // out = m x, or out += m x.

@@ -1,11 +1,14 @@
 // The geometric multigrid of solver=mg (integrators/multigrid.hpp) on a cloth and a soft body:
 // the prolongations reproduce constants and linear functions of the rest coordinates, the
-// V-cycle is a symmetric positive definite operator, mg's step is the direct solve's within the
-// CG tolerance's bound, its CG iterations stay bounded as the cloth is refined, and the memory
-// estimate bounds the hierarchy (the fallback at the CG's cap: test_linear_solvers.cpp).
+// V-cycle is a symmetric positive definite operator and the textbook V-cycle's map (also on
+// one unknown a node), mg's step is the direct solve's within the CG tolerance's bound, its CG
+// iterations stay bounded as the cloth is refined, and the memory estimate bounds the
+// hierarchy (the fallback at the CG's cap: test_linear_solvers.cpp).
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
+#include <Eigen/SparseCholesky>
+#include <Eigen/SparseLU>
 #include <iostream>
 #include <random>
 
@@ -102,7 +105,68 @@ TEST(Multigrid, ProlongationsReproduceConstantsAndLinearFunctions) {
   }
 }
 
-TEST(Multigrid, VCycleIsSymmetricPositiveDefinite) {
+// u.Bv = v.Bu and u.Bu > 0 for random u, v on the free DOFs (B is zero on the fixed ones).
+void expect_symmetric_positive_definite(GeometricMultigrid& mg, CRef free) {
+  std::mt19937 rng(7);
+  std::normal_distribution<double> normal;
+  const Eigen::Index n = mg.dofs(0);
+  auto random = [&](Vec& u) {
+    for (Eigen::Index i = 0; i < n; ++i) u[i] = free[i] * normal(rng);
+  };
+  Vec u(n), v(n), Bu(n), Bv(n);
+  for (int trial = 0; trial < 10; ++trial) {
+    random(u);
+    random(v);
+    mg.apply(u, Bu);
+    mg.apply(v, Bv);
+    // B is symmetric in exact arithmetic; computed, u.Bv and v.Bu differ by round-off, each
+    // entry of B v a result of some thousand operations (the sweeps, the restrictions and
+    // the coarse solve): bounded by 1e4 eps |u| |Bv|.
+    const double asymmetry = std::abs(u.dot(Bv) - v.dot(Bu));
+    EXPECT_LE(asymmetry, 1e4 * kEps * (u.norm() * Bv.norm() + v.norm() * Bu.norm()));
+    EXPECT_GT(u.dot(Bu), 0.0);
+    EXPECT_GT(v.dot(Bv), 0.0);
+  }
+}
+
+// The V-cycle as the textbook writes it, from mg's public operators (P_l, A_l): block
+// Gauss-Seidel as sparse LU solves with each level's block lower (forward sweep) and block
+// upper (backward sweep) triangles, residuals as b - A z, the coarsest level by a sparse
+// Cholesky. mg computes the same linear map with fused, reordered passes.
+Vec reference_cycle(const GeometricMultigrid& mg, const SpMat& fine, int level, const Vec& b) {
+  const SpMat& A = level == 0 ? fine : mg.coarse_matrix(level - 1);
+  if (level + 1 == mg.levels()) return Eigen::SimplicialLLT<SpMat>(A).solve(b);
+  const Eigen::Index bs = A.rows() % 3 == 0 ? 3 : 1;
+  SpMat lower = A, upper = A;
+  lower.prune([bs](Eigen::Index i, Eigen::Index j, double) { return j / bs <= i / bs; });
+  upper.prune([bs](Eigen::Index i, Eigen::Index j, double) { return j / bs >= i / bs; });
+  lower.makeCompressed();
+  upper.makeCompressed();
+  Eigen::SparseLU<SpMat> forward(lower), backward(upper);
+  Vec z = forward.solve(b);
+  const SpMat P = mg.prolongation(level);
+  const Vec coarse = P.transpose() * (b - A * z);
+  z += P * reference_cycle(mg, fine, level + 1, coarse);
+  z += backward.solve(b - A * z);
+  return z;
+}
+
+// mg.apply against reference_cycle on random vectors on the free DOFs.
+void expect_reference_cycle(GeometricMultigrid& mg, const SpMat& A, CRef free) {
+  std::mt19937 rng(11);
+  std::normal_distribution<double> normal;
+  Vec u(mg.dofs(0)), Bu(mg.dofs(0));
+  for (int trial = 0; trial < 3; ++trial) {
+    for (Eigen::Index i = 0; i < u.size(); ++i) u[i] = free[i] * normal(rng);
+    mg.apply(u, Bu);
+    const Vec expected = reference_cycle(mg, A, 0, u);
+    // Two evaluations of one linear map, each entry a result of some thousand operations in
+    // either (measured: relative differences of 4e-16 to 6e-15).
+    EXPECT_LE((Bu - expected).norm(), 1e4 * kEps * expected.norm());
+  }
+}
+
+TEST(Multigrid, VCycleIsSymmetricPositiveDefiniteAndTheTextbookCycle) {
   for (const Case& c : cases()) {
     SCOPED_TRACE(c.name);
     Vec y = c.p->initial_state();
@@ -112,28 +176,39 @@ TEST(Multigrid, VCycleIsSymmetricPositiveDefinite) {
     mg.build(s.x, s.A.matrix(), s.free);
     ASSERT_GE(mg.levels(), 2);
     ASSERT_TRUE(mg.setup(s.A.matrix()));
-    std::mt19937 rng(7);
-    std::normal_distribution<double> normal;
-    const Eigen::Index n = mg.dofs(0);
-    // Random vectors on the free DOFs (B is zero on the fixed ones).
-    auto random = [&](Vec& u) {
-      for (Eigen::Index i = 0; i < n; ++i) u[i] = s.free[i] * normal(rng);
-    };
-    Vec u(n), v(n), Bu(n), Bv(n);
-    for (int trial = 0; trial < 10; ++trial) {
-      random(u);
-      random(v);
-      mg.apply(u, Bu);
-      mg.apply(v, Bv);
-      // B is symmetric in exact arithmetic; computed, u.Bv and v.Bu differ by round-off, each
-      // entry of B v a result of some thousand operations (the sweeps, the restrictions and
-      // the coarse solve): bounded by 1e4 eps |u| |Bv|.
-      const double asymmetry = std::abs(u.dot(Bv) - v.dot(Bu));
-      EXPECT_LE(asymmetry, 1e4 * kEps * (u.norm() * Bv.norm() + v.norm() * Bu.norm()));
-      EXPECT_GT(u.dot(Bu), 0.0);
-      EXPECT_GT(v.dot(Bv), 0.0);
-    }
+    expect_symmetric_positive_definite(mg, s.free);
+    expect_reference_cycle(mg, s.A.matrix(), s.free);
   }
+}
+
+// The sweeps' path for unknowns that are not particle triples (one DOF a node, rows swept one
+// by one): a chain of 3001 unit masses and springs of stiffness 1e3 with its first node fixed,
+// A = I + 1e3 L on the free nodes (L the chain's Laplacian), identity row for the fixed one.
+TEST(Multigrid, VCycleOnScalarUnknowns) {
+  const Eigen::Index n = 3001;
+  std::vector<Eigen::Triplet<double>> entries;
+  Vec free = Vec::Ones(n), x(n);
+  free[0] = 0.0;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    x[i] = static_cast<double>(i);
+    if (free[i] == 0.0) {
+      entries.emplace_back(i, i, 1.0);
+      continue;
+    }
+    const double springs = i + 1 < n ? 2.0 : 1.0;
+    entries.emplace_back(i, i, 1.0 + 1e3 * springs);
+    if (i > 1) entries.emplace_back(i, i - 1, -1e3);
+    if (i + 1 < n) entries.emplace_back(i, i + 1, -1e3);
+  }
+  SpMat A(n, n);
+  A.setFromTriplets(entries.begin(), entries.end());
+  A.makeCompressed();
+  GeometricMultigrid mg;
+  mg.build(x, A, free);
+  ASSERT_GE(mg.levels(), 2);
+  ASSERT_TRUE(mg.setup(A));
+  expect_symmetric_positive_definite(mg, free);
+  expect_reference_cycle(mg, A, free);
 }
 
 // From a fallen state, one step of mg and one of cholmod: the CG stops at |r| <= tol |b|, so
