@@ -54,21 +54,16 @@ class BlockPattern {
   // arrays are read once, in the pass that writes its values, and the pattern's own not at all.
   bool begin_refill(SpMat& m) const;
   // Pair `pair`'s block in particle p's block column, (j, i) for p = i and (i, j) for p = j
-  // (j_side), whose rows are those of `row_particle`: = B with `set` (returning whether m's row
-  // indices there are the pattern's), else += B (returning true); B column-major, entry q at
-  // B[q * stride].
-  bool add_column_block(SpMat& m, std::size_t pair, bool j_side, Eigen::Index row_particle,
-                        const double* B, std::size_t stride, bool set) const {
+  // (j_side): += B, B column-major, entry q at B[q * stride]. (A refill sets whole columns
+  // with set_columns.)
+  void add_column_block(SpMat& m, std::size_t pair, bool j_side, const double* B,
+                        std::size_t stride) const {
     double* values = m.valuePtr();
     const Offsets& o = pairs_[pair];
     const std::array<int, 3>& off = j_side ? o.ij : o.ji;
-    if (!set) {
-      for (int c = 0; c < 3; ++c)
-        for (int r = 0; r < 3; ++r)
-          values[off[c] + r] += B[static_cast<std::size_t>(3 * c + r) * stride];
-      return true;
-    }
-    return set_block(m, off, row_particle, B, stride);
+    for (int c = 0; c < 3; ++c)
+      for (int r = 0; r < 3; ++r)
+        values[off[c] + r] += B[static_cast<std::size_t>(3 * c + r) * stride];
   }
   // After a begin_refill() that returned true: overwrites particle p's three columns front to
   // back, block by block in row order, the diagonal block from `diagonal` (column-major) and
@@ -98,15 +93,12 @@ class BlockPattern {
     }
     return differ == 0;
   }
-  // Overwrites the diagonal block of particle p (B column-major); with `check`, returns whether
-  // m's row indices there are the pattern's, else true.
-  bool set_diagonal(SpMat& m, Eigen::Index p, const double* B, bool check) const {
+  // Overwrites the diagonal block of particle p (B column-major).
+  void set_diagonal(SpMat& m, Eigen::Index p, const double* B) const {
     const std::array<int, 3>& off = diagonal_[static_cast<std::size_t>(p)];
-    if (check) return set_block(m, off, p, B, 1);
     double* values = m.valuePtr();
     for (int c = 0; c < 3; ++c)
       for (int r = 0; r < 3; ++r) values[off[c] + r] = B[3 * c + r];
-    return true;
   }
   // The diagonal block of particle p.
   void add_diagonal(SpMat& m, Eigen::Index p, const Mat3& B) const {
@@ -123,23 +115,6 @@ class BlockPattern {
     std::array<int, 3> ii, ij, ji, jj;
   };
   std::array<int, 3> block_offsets(Eigen::Index row_particle, Eigen::Index col_particle) const;
-  // The block at `off` = B (entry q at B[q * stride]); are m's row indices there 3 row_particle
-  // + r?
-  static bool set_block(SpMat& m, const std::array<int, 3>& off, Eigen::Index row_particle,
-                        const double* B, std::size_t stride) {
-    double* values = m.valuePtr();
-    const int* rows = m.innerIndexPtr();
-    const int top = static_cast<int>(3 * row_particle);
-    // The rows' differences or-ed, no chain of comparisons from entry to entry.
-    int differ = 0;
-    for (int c = 0; c < 3; ++c) {
-      const int o = off[c];
-      for (int r = 0; r < 3; ++r) values[o + r] = B[static_cast<std::size_t>(3 * c + r) * stride];
-      differ |= (rows[o] ^ top) | (rows[o + 1] ^ (top + 1)) | (rows[o + 2] ^ (top + 2));
-    }
-    return differ == 0;
-  }
-
   // The blocks of particle p's columns in row order: columns_[column_begin_[p] ..
   // column_begin_[p + 1]), each 2 pair + (p is the pair's second particle), or kDiagonal, with
   // its row particle.

@@ -384,18 +384,17 @@ void SpringNetwork::eval_force_jacobians(double t, CRef x, CRef v, SpMat* K, SpM
               for (std::size_t e = begin[p]; e < begin[p + 1]; ++e) {
                 const std::size_t s = incident[e] >> 1;
                 const bool j_side = (incident[e] & 1U) != 0;
-                const Eigen::Index row = j_side ? ks.i[s] : ks.j[s];
                 const double* blocks = blocks_of(s);
                 if (K != nullptr) {
                   const double* B = blocks;
                   for (int q = 0; q < 9; ++q) K_pp[q] -= B[q * kChunk];
-                  if (!set_K) pattern_.add_column_block(*K, s, j_side, row, B, kChunk, false);
+                  if (!set_K) pattern_.add_column_block(*K, s, j_side, B, kChunk);
                 }
                 if (damped && (set_D || ks.kd[s] > 0.0)) {
                   // D_ij = kd r r^T
                   const double* B = blocks + 9 * kChunk;
                   for (int q = 0; q < 9; ++q) D_pp[q] -= B[q * kChunk];
-                  if (!set_D) pattern_.add_column_block(*D, s, j_side, row, B, kChunk, false);
+                  if (!set_D) pattern_.add_column_block(*D, s, j_side, B, kChunk);
                 }
               }
               const auto set = [&](SpMat& m, const double* diagonal, std::size_t part) {
@@ -403,11 +402,20 @@ void SpringNetwork::eval_force_jacobians(double t, CRef x, CRef v, SpMat* K, SpM
                   return blocks_of(s) + part;
                 });
               };
-              if (K != nullptr)
-                same &= set_K ? set(*K, K_pp, 0) : pattern_.set_diagonal(*K, p, K_pp, false);
-              if (damped)
-                same &=
-                    set_D ? set(*D, D_pp, 9 * kChunk) : pattern_.set_diagonal(*D, p, D_pp, false);
+              if (K != nullptr) {
+                if (set_K) {
+                  same &= set(*K, K_pp, 0);
+                } else {
+                  pattern_.set_diagonal(*K, p, K_pp);
+                }
+              }
+              if (damped) {
+                if (set_D) {
+                  same &= set(*D, D_pp, 9 * kChunk);
+                } else {
+                  pattern_.set_diagonal(*D, p, D_pp);
+                }
+              }
             }
             if (!same) rows_match.store(false, std::memory_order_relaxed);
           });
